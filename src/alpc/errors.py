@@ -1,0 +1,25 @@
+"""Exception hierarchy: every error alpc raises on purpose is an :class:`AlpcError`.
+
+The CLI maps :class:`ParameterError`, :class:`ScenarioError` and :class:`DataError` to exit
+code 2 and :class:`SolverError` to exit code 3, printing the message without a traceback.
+"""
+
+
+class AlpcError(Exception):
+    """Base class of all deliberate alpc errors."""
+
+
+class ParameterError(AlpcError, ValueError):
+    """A parameter is unknown, has a wrong unit, or a non-physical or inconsistent value."""
+
+
+class ScenarioError(AlpcError, ValueError):
+    """The scenario (duration, output step, tolerances) is not valid."""
+
+
+class DataError(AlpcError, ValueError):
+    """A measured data file or table cannot be used."""
+
+
+class SolverError(AlpcError, RuntimeError):
+    """The integrator failed; the message says the time, the valve mode and what to try."""

@@ -1,0 +1,102 @@
+"""From a validated parameter set to SI quantities the equations use, and the packed vector.
+
+The derivations follow MODEL.md 1.2 (area ratio), 3.4 (dead volumes) and 3.10 (stop
+stiffness); keeping them here, once, is what lets the CLI, the summary and the compiled model
+agree.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from alpc.model import layout
+
+
+def derived_quantities(pset) -> dict[str, float]:
+    """Areas, volumes and constants derived from ``pset`` [SI]."""
+    n = pset["converter.area_ratio"]
+    pistons_per_ratio = 2.0 if pset["converter.area_ratio_definition"] == "total" else 1.0
+    if pset["converter.area_ratio_mode"] == "fixed_Ap":
+        A_p = math.pi * pset["converter.air_bore"] ** 2 / 4.0
+        A_h = A_p / (pistons_per_ratio * n)
+    else:
+        A_h = math.pi * pset["converter.oil_bore"] ** 2 / 4.0
+        A_p = pistons_per_ratio * n * A_h
+    D_p = math.sqrt(4.0 * A_p / math.pi)
+    V_p0 = pset["converter.air_dead_volume"]
+    if V_p0 == "auto":
+        V_p0 = A_p * 0.010 + 20e-6
+    V_h0 = pset["converter.oil_dead_volume"]
+    if V_h0 == "auto":
+        V_h0 = A_h * 0.005 + 5e-6
+    R = pset["hydraulics.orifice_diameter"]
+    A_R = math.pi * R ** 2 / 4.0 if pset["hydraulics.orifice_size_is"] == "diameter" else math.pi * R ** 2
+    beta, V_u = pset["hydraulics.bulk_modulus"], pset["line.volume"]
+    k_hs = pset["accumulator.stop_stiffness"]
+    if k_hs == "auto":
+        k_hs = 10.0 * beta / V_u
+    kappa, gas_R = pset["gas.heat_capacity_ratio"], pset["gas.gas_constant"]
+    p_atm = pset["ambient.pressure"]
+    D_m = pset["motor.displacement"] / (2.0 * math.pi)
+    static_friction = pset["friction.static"]
+    return dict(
+        A_p=A_p, A_h=A_h, D_p=D_p, V_p0=V_p0, V_h0=V_h0, A_R=A_R,
+        A_s=math.pi * pset["hydraulics.suction_port_diameter"] ** 2 / 4.0,
+        k_hs=k_hs, c_v=gas_R / (kappa - 1.0), c_p=kappa * gas_R / (kappa - 1.0), D_m=D_m,
+        p_s=p_atm + pset["supply.pressure"],
+        # MODEL.md 7.4 item 1: static intensification less static friction [Pa gauge]
+        stall_pressure=(pset["supply.pressure"] * A_p - static_friction) / (2.0 * A_h),
+        oil_per_stroke=2.0 * A_h * pset["converter.stroke"],
+        breakout_pressure=(pset["motor.breakout_torque"] + pset["load.external_torque"]) / D_m,
+    )
+
+
+def pack(pset) -> np.ndarray:
+    """The flat float vector the compiled model reads (layout.PARAMETERS), modes initialised to
+    direction +1 (supply -> chamber 1) with no switch pending."""
+    d = derived_quantities(pset)
+    v = dict(
+        p_atm=pset["ambient.pressure"], T_a=pset["ambient.temperature"], T_s=pset["supply.temperature"],
+        p_s=d["p_s"], R=pset["gas.gas_constant"], kappa=pset["gas.heat_capacity_ratio"],
+        c_v=d["c_v"], c_p=d["c_p"],
+        S_sup=pset["valve.effective_area_supply"], S_exh=pset["valve.effective_area_exhaust"],
+        r_lam=pset["valve.laminar_pressure_ratio"], t_d=pset["valve.dead_time"],
+        tau_v=pset["valve.transition_time"], delta_sw=pset["valve.switch_margin"],
+        A_p=d["A_p"], A_h=d["A_h"], D_p=d["D_p"], L=pset["converter.stroke"],
+        M_p=pset["converter.piston_mass"], V_p0=d["V_p0"], V_h0=d["V_h0"],
+        h=pset["converter.heat_transfer_coefficient"],
+        paper_energy=1.0 if pset["converter.energy_form"] == "paper" else 0.0,
+        F_s=pset["friction.static"], F_c=pset["friction.coulomb"], C_visc=pset["friction.viscous"],
+        v_s=pset["friction.stribeck_velocity"], v_c=pset["friction.regularisation_velocity"],
+        k_st=pset["end_stop.stiffness"], c_st=pset["end_stop.damping"],
+        A_R=d["A_R"], A_s=d["A_s"], C_d=pset["hydraulics.orifice_discharge_coefficient"],
+        beta=pset["hydraulics.bulk_modulus"], rho=pset["hydraulics.oil_density"],
+        p_guard=pset["hydraulics.cavitation_pressure"], beta_floor=pset["hydraulics.bulk_modulus_floor"],
+        p_cr_d=pset["check_valve.cracking_pressure_delivery"],
+        p_cr_s=pset["check_valve.cracking_pressure_suction"],
+        dp_open=pset["check_valve.opening_pressure_band"], dp_lam=pset["check_valve.laminar_pressure"],
+        leak_frac=pset["check_valve.leakage_area_fraction"], V_u=pset["line.volume"],
+        D_m=d["D_m"], C_im=pset["motor.internal_leakage"], C_em=pset["motor.external_leakage"],
+        T_sm=pset["motor.breakout_torque"], T_cm=pset["motor.coulomb_torque"],
+        w_s=pset["motor.stribeck_speed"], w_c=pset["motor.regularisation_speed"],
+        J=pset["load.inertia"], B=pset["load.damping"], G=pset["load.stiffness"],
+        T_L=pset["load.external_torque"],
+        acc_on=1.0 if pset["accumulator.enabled"] else 0.0, p_0=pset["accumulator.precharge"],
+        V_a0=pset["accumulator.gas_volume"], n_p=pset["accumulator.polytropic_exponent"],
+        G_a=pset["accumulator.conductance"], k_hs=d["k_hs"],
+        acc_min_frac=pset["accumulator.minimum_gas_fraction"],
+        rv_on=1.0 if pset["relief_valve.enabled"] else 0.0, p_rv=pset["relief_valve.cracking_pressure"],
+        K_rv=pset["relief_valve.gain"], eps_rv=pset["relief_valve.smoothing_pressure"],
+        mode_direction=1.0, mode_previous=1.0, mode_switch_time=-1e9, mode_pending=0.0,
+    )
+    return np.array([float(v[name]) for name in layout.PARAMETERS])
+
+
+def initial_state(pset) -> np.ndarray:
+    """Start of every run: piston at x = 0, both air chambers at ambient, oil at tank pressure,
+    motor at rest, accumulator empty (MODEL.md 3.10, 7.3 item 6)."""
+    y = np.zeros(layout.N_STATES)
+    y[layout.P1] = y[layout.P2] = pset["ambient.pressure"]
+    y[layout.T1] = y[layout.T2] = pset["ambient.temperature"]
+    return y

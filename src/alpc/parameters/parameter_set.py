@@ -1,0 +1,280 @@
+"""Parameter sets: validated, immutable mappings from dotted names to SI values, with provenance.
+
+A set is loaded from TOML data (the built-in ``paper`` set, a user file, or a set that
+``extends`` another), changed only through :meth:`ParameterSet.with_values`, and validated as a
+whole every time it is made, so no invalid set can exist.
+"""
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+from alpc.errors import ParameterError
+from alpc.parameters.specs import SPECS, SPECS_BY_NAME, ParameterSpec
+from alpc.parameters.units import format_quantity, to_si
+
+try:  # Python 3.11+
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+SETS_DIR = Path(__file__).with_name("sets")
+
+
+def builtin_set_names() -> list[str]:
+    """Names of the parameter sets shipped with alpc."""
+    return sorted(p.stem for p in SETS_DIR.glob("*.toml"))
+
+
+def _suggest(name: str) -> str:
+    close = difflib.get_close_matches(name, list(SPECS_BY_NAME), n=3, cutoff=0.6)
+    if not close:  # try the last part alone ("stroke" -> "converter.stroke")
+        tail = name.rsplit(".", 1)[-1]
+        close = [n for n in SPECS_BY_NAME if n.rsplit(".", 1)[-1] == tail][:3]
+    return f"; did you mean {', '.join(close)}?" if close else ""
+
+
+def _unknown(name: str, origin: str) -> ParameterError:
+    where = f" (from {origin})" if origin else ""
+    return ParameterError(f"unknown parameter {name!r}{where}{_suggest(name)}")
+
+
+def _convert(spec: ParameterSpec, raw: Any, origin: str, numbers_are_si: bool):
+    """One raw value (TOML/CLI/Python) -> its stored form (SI float, bool or choice string)."""
+    where = f" (from {origin})" if origin else ""
+    if spec.kind == "bool":
+        if isinstance(raw, bool):
+            return raw
+        if isinstance(raw, str) and raw.strip().lower() in ("true", "false", "on", "off", "yes", "no"):
+            return raw.strip().lower() in ("true", "on", "yes")
+        raise ParameterError(f"{spec.name} = {raw!r} must be true or false{where}")
+    if spec.kind == "choice":
+        if isinstance(raw, str) and raw.strip() in spec.choices:
+            return raw.strip()
+        raise ParameterError(f"{spec.name} = {raw!r} must be one of {', '.join(spec.choices)}{where}")
+    if spec.kind == "float_or_auto" and isinstance(raw, str) and raw.strip().lower() == "auto":
+        return "auto"
+    if numbers_are_si and isinstance(raw, (int, float)) and not isinstance(raw, bool):
+        return float(raw)
+    if hasattr(raw, "to") and hasattr(raw, "magnitude"):  # a pint Quantity from Python
+        raw = f"{raw:~}" if not raw.dimensionless else float(raw.magnitude)
+        if isinstance(raw, float) and spec.si_unit:
+            raise ParameterError(f"{spec.name} = {raw!r} has no unit{where}")
+    return to_si(raw, spec, origin)
+
+
+def _check_range(spec: ParameterSpec, value, origin: str) -> None:
+    if spec.kind not in ("float", "float_or_auto") or value == "auto":
+        return
+    where = f" (from {origin})" if origin else ""
+    shown = format_quantity(value, spec)
+    if not math.isfinite(value):
+        raise ParameterError(f"{spec.name} = {shown} must be a finite number{where}")
+    low_ok = value > spec.low or (spec.low_inclusive and value == spec.low)
+    high_ok = value < spec.high or (spec.high_inclusive and value == spec.high)
+    if not (low_ok and high_ok):
+        raise ParameterError(f"{spec.name} = {shown} must be {spec.range_text()}{where}")
+
+
+def _flatten(data: Mapping, origin: str, prefix: str = "") -> dict[str, Any]:
+    flat = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(_flatten(value, origin, prefix=f"{name}."))
+        else:
+            flat[name] = value
+    return flat
+
+
+@dataclass(frozen=True)
+class ParameterSet:
+    """An immutable, validated set of every model parameter.
+
+    ``values`` maps dotted names to SI floats (or bools, choice strings, "auto");
+    ``origins`` says where each value came from (a file, ``--set``, Python);
+    ``source`` is the set's provenance table (name, title, citation, notes).
+    Index with ``pset["converter.stroke"]`` to get the SI value [m].
+    """
+
+    name: str
+    values: Mapping[str, Any]
+    origins: Mapping[str, str]
+    source: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "values", MappingProxyType(dict(self.values)))
+        object.__setattr__(self, "origins", MappingProxyType(dict(self.origins)))
+        object.__setattr__(self, "source", MappingProxyType(dict(self.source)))
+        _validate(self)
+
+    def __getitem__(self, name: str):
+        try:
+            return self.values[name]
+        except KeyError:
+            raise _unknown(name, "") from None
+
+    def with_values(self, changes: Mapping[str, Any], origin: str = "python",
+                    numbers_are_si: bool = True) -> "ParameterSet":
+        """A new set with ``changes`` applied. Strings carry units (``"1100 mm"``); plain numbers
+        are SI when ``numbers_are_si`` (the Python API), rejected for dimensional parameters
+        otherwise (files and the command line)."""
+        values, origins = dict(self.values), dict(self.origins)
+        for name, raw in changes.items():
+            spec = SPECS_BY_NAME.get(name)
+            if spec is None:
+                raise _unknown(name, origin)
+            values[name] = _convert(spec, raw, origin, numbers_are_si)
+            origins[name] = origin
+        return ParameterSet(self.name, values, origins, self.source)
+
+    def quantity_text(self, name: str) -> str:
+        """The value of ``name`` as text with its display unit (``"900 mm"``)."""
+        return format_quantity(self[name], SPECS_BY_NAME[name])
+
+    def rows(self) -> list[dict[str, str]]:
+        """One row per parameter: name, value, unit, allowed range, symbol, meaning, source."""
+        rows = []
+        for spec in SPECS:
+            value = self.values[spec.name]
+            text = format_quantity(value, spec)
+            number, _, unit = text.partition(" ") if spec.kind in ("float", "float_or_auto") else (text, "", "")
+            rows.append(dict(name=spec.name, value=number, unit=unit, range=spec.range_text(),
+                             symbol=spec.symbol, description=spec.description,
+                             pressure=spec.pressure_reference, source=self.origins.get(spec.name, "")))
+        return rows
+
+    def to_toml(self) -> str:
+        """The whole set as a TOML parameter file that :func:`load_parameter_file` reads back."""
+        lines = ["[source]"]
+        for key, value in self.source.items():
+            if key != "extends":
+                lines.append(f"{key} = {_toml_value(value)}")
+        section = None
+        for spec in SPECS:
+            head, key = spec.name.rsplit(".", 1)
+            if head != section:
+                lines += ["", f"[{head}]"]
+                section = head
+            value = self.values[spec.name]
+            text = format_quantity(value, spec)
+            rendered = ("true" if value else "false") if spec.kind == "bool" else _toml_value(
+                float(text) if spec.kind == "float" and not spec.display_unit else text)
+            lines.append(f"{key} = {rendered}")
+        return "\n".join(lines) + "\n"
+
+    def to_dict(self) -> dict[str, Any]:
+        """Values as display-unit text, for JSON summaries."""
+        return {spec.name: format_quantity(self.values[spec.name], spec) for spec in SPECS}
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    escaped = str(value).replace("\\", "\\\\").replace('"', '\\"')
+    return f'"{escaped}"'
+
+
+def _validate(pset: ParameterSet) -> None:
+    values = pset.values
+    missing = [s.name for s in SPECS if s.name not in values]
+    if missing:
+        raise ParameterError(f"parameter set {pset.name!r} is missing {', '.join(missing)}")
+    for spec in SPECS:
+        _check_range(spec, values[spec.name], pset.origins.get(spec.name, ""))
+
+    def fail(name, message):
+        origin = pset.origins.get(name, "")
+        where = f" (from {origin})" if origin else ""
+        raise ParameterError(f"{name} = {pset.quantity_text(name)} {message}{where}")
+
+    if values["friction.coulomb"] > values["friction.static"]:
+        fail("friction.coulomb", f"must not exceed friction.static = {pset.quantity_text('friction.static')}")
+    if values["motor.coulomb_torque"] > values["motor.breakout_torque"]:
+        fail("motor.coulomb_torque",
+             f"must not exceed motor.breakout_torque = {pset.quantity_text('motor.breakout_torque')}")
+    if values["valve.switch_margin"] >= 0.5 * values["converter.stroke"]:
+        fail("valve.switch_margin", f"must be less than half of converter.stroke = "
+                                    f"{pset.quantity_text('converter.stroke')}")
+    if values["converter.area_ratio_definition"] == "per_piston" and values["converter.area_ratio"] <= 2.0:
+        fail("converter.area_ratio", "must be > 2 with area_ratio_definition = per_piston "
+                                     "(the static intensification n/2 must exceed 1)")
+    if values["supply.temperature"] <= 0 or values["ambient.temperature"] <= 0:
+        fail("supply.temperature", "must be positive")
+
+
+def _read_toml(path: Path, origin: str) -> dict:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ParameterError(f"parameter file {origin} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"parameter file {origin} cannot be read: {exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"parameter file {origin} is not valid TOML: {exc}") from None
+
+
+def _from_data(data: dict, origin: str, default_name: str, _seen: tuple = ()) -> ParameterSet:
+    source = dict(data.pop("source", {}) or {})
+    if not isinstance(source, dict):
+        raise ParameterError(f"[source] in {origin} must be a table")
+    extends = source.get("extends")
+    flat = _flatten(data, origin)
+    for name in flat:
+        if name not in SPECS_BY_NAME:
+            raise _unknown(name, origin)
+    if extends is None:
+        base_values, base_origins = {}, {}
+    else:
+        if extends in _seen:
+            raise ParameterError(f"parameter set {origin} extends {extends!r} in a cycle")
+        base = load_parameter_set(extends, _seen=_seen + (default_name,))
+        base_values, base_origins = dict(base.values), dict(base.origins)
+        merged_source = dict(base.source)
+        merged_source.update(source)
+        source = merged_source
+    values, origins = base_values, base_origins
+    for name, raw in flat.items():
+        spec = SPECS_BY_NAME[name]
+        values[name] = _convert(spec, raw, origin, numbers_are_si=False)
+        origins[name] = origin
+    source.setdefault("name", default_name)
+    missing = [s.name for s in SPECS if s.name not in values]
+    if missing:
+        raise ParameterError(f"parameter file {origin} is missing {', '.join(missing[:5])}"
+                             f"{' ...' if len(missing) > 5 else ''}; add [source] extends = \"paper\" "
+                             f"to start from the built-in set")
+    return ParameterSet(str(source.get("name", default_name)), values, origins, source)
+
+
+def load_parameter_set(name_or_path: str | Path = "paper", _seen: tuple = ()) -> ParameterSet:
+    """Load a built-in set by name (``"paper"``, ``"paper-experiment"``) or a TOML file by path.
+
+    A file may start from another set with ``[source] extends = "paper"`` and then list only
+    what differs; a user file without ``extends`` must give every parameter.
+    """
+    text = str(name_or_path)
+    builtin = SETS_DIR / f"{text}.toml"
+    if not text.endswith(".toml") and builtin.exists():
+        return _from_data(_read_toml(builtin, f"built-in set {text}"), f"built-in set {text}", text, _seen)
+    path = Path(text)
+    if not text.endswith(".toml") and not path.exists():
+        raise ParameterError(f"{text!r} is neither a built-in parameter set ({', '.join(builtin_set_names())}) "
+                             f"nor an existing .toml file")
+    return _from_data(_read_toml(path, str(path)), str(path), path.stem, _seen)
+
+
+def parse_assignment(text: str) -> tuple[str, str]:
+    """``"converter.stroke=1100mm"`` -> ``("converter.stroke", "1100mm")`` for ``--set``."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip() or not value.strip():
+        raise ParameterError(f"--set {text!r} must look like NAME=VALUE, e.g. converter.stroke=1100mm")
+    return name.strip(), value.strip()

@@ -1,0 +1,183 @@
+"""The parameter catalogue: every public parameter, declared once.
+
+Each entry names the parameter (dotted, as in parameter files and ``--set``), its symbol, the SI
+unit it is stored in, the unit it is shown in, its allowed range and a one-line meaning. Defaults
+are *not* here: they live in the parameter sets (``sets/*.toml``), which are data with provenance.
+
+Hopsan's habit of declaring symbol, unit and default beside each component, and PyBaMM's
+parameter sets named after their paper, are the models for this split.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+INF = math.inf
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """Declaration of one parameter.
+
+    kind: "float" (a quantity with units), "bool", "choice" (one of ``choices``) or
+    "float_or_auto" (a quantity, or the string "auto" for a value derived from others).
+    ``low``/``high`` bound the SI value; ``low_inclusive``/``high_inclusive`` say whether the
+    bound itself is allowed. ``needs_angle`` marks per-revolution quantities where pint would
+    silently read a missing "/rev" as "/rad" (radian is dimensionless), a 2*pi error.
+    """
+
+    name: str
+    symbol: str
+    si_unit: str
+    display_unit: str
+    description: str
+    kind: str = "float"
+    low: float = -INF
+    high: float = INF
+    low_inclusive: bool = True
+    high_inclusive: bool = True
+    choices: tuple[str, ...] = ()
+    needs_angle: bool = False
+    pressure_reference: str = ""  # "gauge" or "absolute" for pressures, else ""
+    extra: dict = field(default_factory=dict)
+
+    def range_text(self) -> str:
+        """Human-readable allowed range in display units."""
+        if self.kind == "bool":
+            return "true | false"
+        if self.kind == "choice":
+            return " | ".join(self.choices)
+        from alpc.parameters.units import from_si
+
+        unit = f" {self.display_unit}" if self.display_unit else ""
+        parts = []
+        if self.low > -INF:
+            parts.append((">= " if self.low_inclusive else "> ") + _fmt(from_si(self.low, self)) + unit)
+        if self.high < INF:
+            parts.append(("<= " if self.high_inclusive else "< ") + _fmt(from_si(self.high, self)) + unit)
+        text = " and ".join(parts) if parts else "any"
+        if self.pressure_reference:
+            text += f" ({self.pressure_reference})"
+        if self.kind == "float_or_auto":
+            text += " or auto"
+        return text
+
+
+def _fmt(value: float) -> str:
+    return f"{value:.6g}"
+
+
+def _p(name, symbol, si, disp, desc, **kw) -> ParameterSpec:
+    return ParameterSpec(name, symbol, si, disp, desc, **kw)
+
+
+POS = dict(low=0.0, low_inclusive=False)  # strictly positive
+NONNEG = dict(low=0.0)
+
+SPECS: tuple[ParameterSpec, ...] = (
+    # ambient and gas
+    _p("ambient.pressure", "p_atm", "Pa", "kPa", "atmospheric (tank and exhaust) pressure, absolute",
+       low=1e4, high=2e5, pressure_reference="absolute"),
+    _p("ambient.temperature", "T_a", "K", "K", "ambient and wall temperature", low=150.0, high=500.0),
+    _p("gas.gas_constant", "R", "J/(kg*K)", "J/(kg*K)", "specific gas constant of air", **POS),
+    _p("gas.heat_capacity_ratio", "kappa", "", "", "ratio of specific heats c_p/c_v",
+       low=1.0, low_inclusive=False, high=1.67),
+    # supply
+    _p("supply.pressure", "p_in", "Pa", "MPa", "regulator set-point, gauge (absolute = p_atm + p_in)",
+       low=0.0, low_inclusive=False, high=5e6, pressure_reference="gauge"),
+    _p("supply.temperature", "T_s", "K", "K", "temperature of the supplied air", low=150.0, high=500.0),
+    # valve
+    _p("valve.effective_area_supply", "S_e", "m^2", "mm^2", "effective area of the supply paths P->A/B", **POS),
+    _p("valve.effective_area_exhaust", "S_exh", "m^2", "mm^2", "effective area of the exhaust paths A/B->R", **POS),
+    _p("valve.dead_time", "t_d", "s", "ms", "delay from end-of-stroke trigger to valve reversal", low=0.0, high=1.0),
+    _p("valve.transition_time", "tau_v", "s", "ms", "closed-crossover opening transition (0 = instant)",
+       low=0.0, high=0.5),
+    _p("valve.switch_margin", "delta_sw", "m", "mm", "trigger position before each stroke end", low=0.0),
+    _p("valve.laminar_pressure_ratio", "r_lam", "", "", "pressure ratio above which air flow is linearised",
+       low=0.6, high=1.0, high_inclusive=False),
+    # converter geometry and air chambers
+    _p("converter.air_bore", "D_p", "m", "mm", "pneumatic piston bore", **POS),
+    _p("converter.oil_bore", "D_h", "m", "mm", "hydraulic plunger bore (used when area_ratio_mode = fixed_Ah)", **POS),
+    _p("converter.area_ratio", "n", "", "", "pressure-intensification ratio A_p/(A_hA + A_hB)",
+       low=1.0, low_inclusive=False, high=100.0),
+    _p("converter.area_ratio_mode", "", "", "", "which bore is derived from the area ratio", kind="choice",
+       choices=("fixed_Ap", "fixed_Ah")),
+    _p("converter.area_ratio_definition", "", "", "", "total: n = A_p/(A_hA + A_hB); per_piston: n = A_p/A_h",
+       kind="choice", choices=("total", "per_piston")),
+    _p("converter.stroke", "L", "m", "mm", "piston stroke", **POS, high=20.0),
+    _p("converter.piston_mass", "M_p", "kg", "kg", "mass of piston, rods and plungers", **POS),
+    _p("converter.air_dead_volume", "V_p0", "m^3", "cm^3",
+       "dead volume of each air chamber (auto: A_p*10 mm + 20 cm^3)", kind="float_or_auto", **POS),
+    _p("converter.oil_dead_volume", "V_h0", "m^3", "cm^3",
+       "dead volume of each oil chamber (auto: A_h*5 mm + 5 cm^3)", kind="float_or_auto", **POS),
+    _p("converter.heat_transfer_coefficient", "h", "W/(m^2*K)", "W/(m^2*K)", "air-wall heat transfer coefficient",
+       low=0.0, high=1e5),
+    _p("converter.energy_form", "", "", "", "general (open-system, exact) or paper (T_up = T) chamber energy",
+       kind="choice", choices=("general", "paper")),
+    # friction and end stops
+    _p("friction.static", "F_s", "N", "N", "maximum static (breakaway) friction force", **NONNEG),
+    _p("friction.coulomb", "F_c", "N", "N", "Coulomb friction force", **NONNEG),
+    _p("friction.viscous", "C", "N*s/m", "N*s/m", "viscous friction coefficient", **NONNEG),
+    _p("friction.stribeck_velocity", "v_s", "m/s", "mm/s", "Stribeck velocity of the static peak", **POS),
+    _p("friction.regularisation_velocity", "v_c", "m/s", "mm/s", "tanh width replacing sgn(u)", **POS),
+    _p("end_stop.stiffness", "k_st", "N/m", "N/m", "penalty stiffness of the stroke end stops", **POS),
+    _p("end_stop.damping", "c_st", "N*s/m", "N*s/m", "damping of the end stops", **NONNEG),
+    # hydraulics
+    _p("hydraulics.orifice_diameter", "R", "m", "mm", "oil orifice in each chamber's delivery path", **POS),
+    _p("hydraulics.orifice_size_is", "", "", "", "whether the orifice size R is a diameter or a radius",
+       kind="choice", choices=("diameter", "radius")),
+    _p("hydraulics.orifice_discharge_coefficient", "C_d", "", "", "discharge coefficient of valves and orifice",
+       **POS, high=1.0),
+    _p("hydraulics.suction_port_diameter", "d_s", "m", "mm", "suction check-valve port diameter", **POS),
+    _p("hydraulics.bulk_modulus", "beta_e", "Pa", "MPa", "effective bulk modulus of the oil", **POS),
+    _p("hydraulics.oil_density", "rho", "kg/m^3", "kg/m^3", "oil density", **POS),
+    _p("hydraulics.cavitation_pressure", "p_g", "Pa", "MPa",
+       "gauge pressure below which the bulk modulus falls (cavitation guard)", low=-1e5, high=0.0,
+       pressure_reference="gauge"),
+    _p("hydraulics.bulk_modulus_floor", "", "", "", "bulk modulus at absolute zero, as a fraction of beta_e",
+       **POS, high=1.0),
+    _p("check_valve.cracking_pressure_delivery", "p_cr,d", "Pa", "MPa", "delivery check-valve cracking pressure",
+       **NONNEG, pressure_reference="gauge"),
+    _p("check_valve.cracking_pressure_suction", "p_cr,s", "Pa", "MPa", "suction check-valve cracking pressure",
+       **NONNEG, pressure_reference="gauge"),
+    _p("check_valve.opening_pressure_band", "dp_open", "Pa", "MPa", "pressure over which a check valve opens fully",
+       **POS),
+    _p("check_valve.laminar_pressure", "dp_lam", "Pa", "kPa", "turbulent-laminar transition pressure", **POS),
+    _p("check_valve.leakage_area_fraction", "A_leak/A_max", "", "", "closed-valve leakage area fraction",
+       low=0.0, high=1.0, high_inclusive=False),
+    _p("line.volume", "V_u", "m^3", "L", "high-pressure line plus motor chamber volume", **POS),
+    # motor and load
+    _p("motor.displacement", "D_rev", "m^3", "cm^3/rev", "motor displacement per revolution", **POS,
+       needs_angle=True),
+    _p("motor.internal_leakage", "C_im", "m^3/(s*Pa)", "m^3/(s*Pa)", "internal (cross-port) leakage coefficient",
+       **NONNEG),
+    _p("motor.external_leakage", "C_em", "m^3/(s*Pa)", "m^3/(s*Pa)", "external (case) leakage coefficient",
+       **NONNEG),
+    _p("motor.breakout_torque", "T_sm", "N*m", "N*m", "motor static (breakout) friction torque", **NONNEG),
+    _p("motor.coulomb_torque", "T_cm", "N*m", "N*m", "motor Coulomb friction torque", **NONNEG),
+    _p("motor.stribeck_speed", "omega_s", "rad/s", "rad/s", "Stribeck speed of the motor friction", **POS),
+    _p("motor.regularisation_speed", "omega_c", "rad/s", "rad/s", "tanh width of motor and load friction", **POS),
+    _p("load.inertia", "J_m", "kg*m^2", "kg*m^2", "motor plus load inertia", **POS),
+    _p("load.damping", "B_m", "N*m*s/rad", "N*m*s/rad", "viscous load damping", **NONNEG),
+    _p("load.stiffness", "G", "N*m/rad", "N*m/rad", "load spring gradient", **NONNEG),
+    _p("load.external_torque", "T_L", "N*m", "N*m", "resistive load torque", **NONNEG),
+    # accumulator
+    _p("accumulator.enabled", "", "", "", "gas-charged accumulator on the HP line", kind="bool"),
+    _p("accumulator.precharge", "p_0", "Pa", "MPa", "gas precharge pressure, gauge", **POS,
+       pressure_reference="gauge"),
+    _p("accumulator.gas_volume", "V_a0", "m^3", "L", "gas volume at precharge", **POS),
+    _p("accumulator.polytropic_exponent", "n_p", "", "", "polytropic exponent of the gas", low=1.0, high=1.67),
+    _p("accumulator.conductance", "G_a", "m^3/(s*Pa)", "m^3/(s*Pa)", "laminar inlet conductance", **POS),
+    _p("accumulator.stop_stiffness", "k_hs", "Pa/m^3", "Pa/m^3",
+       "stiffness of the empty/full stops (auto: 10*beta_e/V_u)", kind="float_or_auto", **POS),
+    _p("accumulator.minimum_gas_fraction", "", "", "", "gas volume at the full stop, fraction of V_a0",
+       **POS, high=1.0, high_inclusive=False),
+    # relief valve
+    _p("relief_valve.enabled", "", "", "", "relief (overflow) valve from HP line to tank", kind="bool"),
+    _p("relief_valve.cracking_pressure", "p_cr", "Pa", "MPa", "relief cracking pressure, gauge", **POS,
+       pressure_reference="gauge"),
+    _p("relief_valve.gain", "K_rv", "m^3/(s*Pa)", "m^3/(s*Pa)", "flow per pressure override", **POS),
+    _p("relief_valve.smoothing_pressure", "eps", "Pa", "kPa", "softplus corner width", **POS),
+)
+
+SPECS_BY_NAME: dict[str, ParameterSpec] = {s.name: s for s in SPECS}

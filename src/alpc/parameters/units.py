@@ -1,0 +1,92 @@
+"""Units at the edges: parse ``"900 mm"`` into SI floats and back, with pint.
+
+One cached registry serves the whole package. ``rev`` and ``r`` (as in ``r/min``) are defined
+as revolutions because the paper and this trade write speeds in r/min and displacements in
+cm^3/rev.
+"""
+from __future__ import annotations
+
+import functools
+import re
+
+from alpc.errors import ParameterError
+
+_ANGLE_WORDS = re.compile(r"(rev|revolution|turn|rad|radian|deg|degree|cycle)\b|\br\b")
+
+
+@functools.lru_cache(maxsize=1)
+def registry():
+    """The package's pint UnitRegistry (created once)."""
+    import pint
+
+    ureg = pint.UnitRegistry()
+    ureg.define("rev = revolution")
+    ureg.define("r = revolution")
+    return ureg
+
+
+def to_si(text_or_number, spec, origin: str) -> float:
+    """Convert a parameter value (string with units or bare number) to the SI float of ``spec``.
+
+    Bare numbers are accepted only for dimensionless parameters; everything else must say its
+    unit, so a value is never silently read in the wrong one.
+    """
+    import pint
+
+    where = f" (from {origin})" if origin else ""
+    if isinstance(text_or_number, bool):
+        raise ParameterError(f"{spec.name} = {text_or_number!r} is a boolean; expected a quantity in "
+                             f"{spec.display_unit or 'no unit'}{where}")
+    if isinstance(text_or_number, (int, float)):
+        if spec.si_unit:
+            raise ParameterError(
+                f"{spec.name} = {text_or_number!r} has no unit; expected a quantity like "
+                f"\"{text_or_number} {spec.display_unit}\"{where}")
+        return float(text_or_number)
+    if not isinstance(text_or_number, str):
+        raise ParameterError(f"{spec.name} = {text_or_number!r} is not a number or a quantity string{where}")
+    text = text_or_number.strip()
+    ureg = registry()
+    try:
+        quantity = ureg.Quantity(text)
+    except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError, ValueError, TypeError,
+            AttributeError, SyntaxError, KeyError) as exc:
+        raise ParameterError(f"{spec.name} = {text!r} cannot be read as a quantity ({exc}); expected "
+                             f"a value in {spec.display_unit or 'no unit'}{where}") from None
+    if not isinstance(quantity, ureg.Quantity):  # a bare number parsed from a string
+        quantity = ureg.Quantity(float(quantity))
+    if spec.si_unit and quantity.dimensionless and not _ANGLE_WORDS.search(text):
+        raise ParameterError(f"{spec.name} = {text!r} has no unit; expected a quantity in "
+                             f"{spec.display_unit}{where}")
+    if spec.needs_angle and not _ANGLE_WORDS.search(text):
+        raise ParameterError(f"{spec.name} = {text!r} needs a per-revolution unit such as "
+                             f"{spec.display_unit}{where}")
+    target = spec.si_unit if spec.si_unit else "dimensionless"
+    if spec.needs_angle:
+        target = f"({spec.si_unit})/rev"
+    try:
+        value = float(quantity.to(target).magnitude)
+    except pint.errors.DimensionalityError:
+        raise ParameterError(f"{spec.name} = {text!r} has the wrong unit; expected a quantity in "
+                             f"{spec.display_unit or 'no unit'}{where}") from None
+    return value
+
+
+def from_si(value: float, spec) -> float:
+    """The SI value of ``spec`` expressed in its display unit."""
+    if not spec.si_unit or spec.display_unit == spec.si_unit:
+        return value
+    ureg = registry()
+    if spec.needs_angle:
+        return float(ureg.Quantity(value, f"({spec.si_unit})/rev").to(spec.display_unit).magnitude)
+    return float(ureg.Quantity(value, spec.si_unit).to(spec.display_unit).magnitude)
+
+
+def format_quantity(value: float, spec) -> str:
+    """``"900 mm"``-style text that :func:`to_si` reads back to the same value."""
+    if spec.kind == "bool":
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return value
+    shown = from_si(value, spec)
+    return f"{shown:.10g} {spec.display_unit}".strip() if spec.display_unit else f"{shown:.10g}"
