@@ -1,0 +1,152 @@
+"""Self-describing simulation results: named signals with units, the valve history, running
+integrals, solver statistics, and the parameters, scenario and version that made them.
+
+Signals are stored in SI; :data:`DISPLAY` converts them for tables and plots (MPa, L/min,
+r/min, mm), saying gauge or absolute for every pressure.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from alpc import metrics
+
+_LPM = 6e4  # (m^3/s) -> (L/min)
+_RPM = 60.0 / (2.0 * math.pi)  # (rad/s) -> (r/min)
+
+# SI unit -> (display unit, factor); pressures get their reference from the signal name
+_BY_UNIT = {"N*m": ("N m", 1.0), "m": ("mm", 1e3), "m^3/s": ("L/min", _LPM), "rad/s": ("r/min", _RPM), "kg": ("g", 1e3),
+            "kg/s": ("g/s", 1e3), "m^3": ("L", 1e3), "Pa": ("MPa", 1e-6)}
+
+
+def display_unit(name: str, si_unit: str) -> tuple[str, float]:
+    """The unit a signal is shown in, with 'abs' or 'gauge' for pressures, and the factor."""
+    unit, factor = _BY_UNIT.get(si_unit, (si_unit, 1.0))
+    if si_unit == "Pa":
+        unit += " abs" if name.startswith("air_pressure") else " gauge"
+    if name == "motor_angle":
+        unit, factor = "rev", 1.0 / (2.0 * math.pi)
+    return unit, factor
+
+
+@dataclass
+class Result:
+    """What one simulation produced.
+
+    ``t`` [s]; ``signals`` maps snake_case names to SI arrays, ``units`` to their SI units,
+    ``descriptions`` to one line each. ``reversal_times`` [s] are valve reversals (trigger +
+    dead time); ``quadratures`` the running integrals at the end (layout.QUADRATURES, SI).
+    """
+
+    t: np.ndarray
+    signals: dict[str, np.ndarray]
+    units: dict[str, str]
+    descriptions: dict[str, str]
+    reversal_times: list[float]
+    trigger_times: list[float]
+    quadratures: dict[str, float]
+    reversal_quadratures: list[dict[str, float]]
+    statistics: dict[str, Any]
+    parameters: Any
+    scenario: Any
+    version: str
+    initial_quadratures: dict[str, float] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(f"no signal {name!r}; signals are {', '.join(self.signals)}") from None
+
+    def display(self, name: str) -> tuple[np.ndarray, str]:
+        """Signal ``name`` in its display unit, and that unit."""
+        unit, factor = display_unit(name, self.units[name])
+        return self.signals[name] * factor, unit
+
+    def to_dataframe(self, display_units: bool = True):
+        """All signals as a pandas DataFrame; column headers carry the unit (``motor_speed [r/min]``)."""
+        import pandas as pd
+
+        columns = {"time [s]": self.t}
+        for name in self.signals:
+            if display_units:
+                values, unit = self.display(name)
+            else:
+                values, unit = self.signals[name], self.units[name]
+            columns[f"{name} [{unit or '-'}]"] = values
+        return pd.DataFrame(columns)
+
+    def summary(self) -> dict[str, Any]:
+        """Per-cycle averages and variances (MODEL.md 4), counts, peaks, air use, solver data."""
+        return summarize(self)
+
+    def plot(self, path=None):
+        """The overview figure (torque and speed, pressures, piston, valve); see :mod:`alpc.plotting`."""
+        from alpc.plotting import plot_overview
+
+        return plot_overview(self, path=path)
+
+
+SUMMARY_SIGNALS = (("torque", "output_torque", "N*m", 1.0), ("speed", "motor_speed", "r/min", _RPM),
+                   ("flow", "motor_flow", "L/min", _LPM), ("pressure", "delivery_pressure", "MPa", 1e-6))
+
+
+def summarize(result: Result) -> dict[str, Any]:
+    """The summary of ``result``: time-weighted means and population variances over the
+    complete cycles after the first (MODEL.md 4), in display units, with counts and provenance."""
+    rev = [r for r in result.reversal_times if r <= result.t[-1]]
+    counts = metrics.count_strokes_and_cycles(rev, float(result.t[-1])) if rev else None
+    out: dict[str, Any] = {
+        "strokes": counts.strokes if counts else 0,
+        "cycles": counts.cycles if counts else 0,
+        "reversal_times_s": [round(r, 6) for r in rev],
+    }
+    try:
+        windows = metrics.cycle_windows(rev, skip_cycles=1)
+    except ValueError:
+        windows = []
+    if windows:
+        t0, t1 = windows[0][0], windows[-1][1]
+        out["metric_window_s"] = [t0, t1]
+        out["metric_cycles"] = len(windows)
+        out["cycle_period_s"] = float(np.mean([b - a for a, b in windows]))
+        for key, name, unit, factor in SUMMARY_SIGNALS:
+            stats = metrics.cycle_statistics(result.t, result.signals[name] * factor, rev, skip_cycles=1)
+            out[f"mean_{key}_{_unit_tag(unit)}"] = stats["mean"]
+            out[f"variance_{key}"] = stats["variance"]
+            out[f"cycle_means_{key}"] = stats["cycle_means"]
+            out[f"cycle_variances_{key}"] = stats["cycle_variances"]
+        tw, pw = metrics.window(result.t, result.signals["delivery_pressure"], t0, t1)
+        out["peak_pressure_MPa"] = float(pw.max() * 1e-6)
+        i0, i1 = rev.index(t0), rev.index(t1)
+        air = [result.reversal_quadratures[i]["supplied_air_mass"] for i in (i0, i1)]
+        out["air_mass_per_cycle_kg"] = (air[1] - air[0]) / len(windows)
+        work = [result.reversal_quadratures[i]["load_work"] for i in (i0, i1)]
+        exergy = [result.reversal_quadratures[i]["supply_air_exergy"] for i in (i0, i1)]
+        out["efficiency_shaft_over_air_exergy"] = (work[1] - work[0]) / (exergy[1] - exergy[0])
+    else:
+        out["note"] = (f"no complete working cycle after the first one: {len(rev)} valve reversals in "
+                       f"{result.t[-1]:g} s; averages need at least 5 (simulate longer, e.g. --duration 30s)")
+        for key, _, unit, _ in SUMMARY_SIGNALS:
+            out[f"mean_{key}_{_unit_tag(unit)}"] = None
+            out[f"variance_{key}"] = None
+        out["peak_pressure_MPa"] = None
+        out["cycle_period_s"] = None
+    out["peak_pressure_whole_run_MPa"] = float(result.signals["delivery_pressure"].max() * 1e-6)
+    out["air_mass_used_kg"] = result.quadratures["supplied_air_mass"]
+    out["variance_units"] = {"torque": "(N*m)^2", "speed": "(r/min)^2", "flow": "(L/min)^2",
+                             "pressure": "MPa^2"}
+    out["solver"] = dict(result.statistics)
+    out["scenario"] = result.scenario.to_dict()
+    out["parameter_set"] = result.parameters.name
+    out["parameter_source"] = dict(result.parameters.source)
+    out["parameters"] = result.parameters.to_dict()
+    out["alpc_version"] = result.version
+    return out
+
+
+def _unit_tag(unit: str) -> str:
+    return {"N*m": "Nm", "r/min": "rpm", "L/min": "lpm", "MPa": "MPa"}[unit]
