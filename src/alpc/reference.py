@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
@@ -150,10 +150,13 @@ def valve_area_factors(t: float, valve: ValveState, c) -> tuple[float, float]:
     """Open fractions (f_plus, f_minus) of the direction +1 and direction -1 paths (MODEL.md 3.2)."""
     if valve.t_sw is None or c.tau_v == 0.0 or t >= valve.t_sw + c.tau_v:
         f_new, f_old = 1.0, 0.0
-    else:
+    else:  # closed-crossover transition: old paths close before the new ones open
         lam = smoothstep((t - valve.t_sw) / c.tau_v)
         f_new, f_old = max(0.0, 2.0 * lam - 1.0), max(0.0, 1.0 - 2.0 * lam)
-    return (f_new, f_old) if valve.s == +1 else (f_old, f_new)
+
+    def fraction(direction: int) -> float:
+        return f_new if direction == valve.s else (f_old if direction == valve.s_prev else 0.0)
+    return fraction(+1), fraction(-1)
 
 
 def air_chamber(p, T, V, dV, flows, c) -> tuple[float, float, float]:
@@ -269,10 +272,11 @@ def model(t: float, y, c, valve: ValveState) -> tuple[list, dict]:
     # 3.9 motor and load
     T_fm = (c.T_cm + (c.T_sm - c.T_cm) * math.exp(-(omega / c.omega_s) ** 2)) * math.tanh(omega / c.omega_c)
     dy[I_OMEGA] = (c.D_m * p_u - c.B_m * omega - c.G * theta
-                 - c.T_L * math.tanh(omega / c.omega_c) - T_fm) / c.J
+                   - c.T_L * math.tanh(omega / c.omega_c) - T_fm) / c.J
     if c.i_theta is not None:
         dy[c.i_theta] = omega
 
+    # section 4 outputs; the enthalpy flows are c_p*T_up*q (what energy_form "general" uses)
     signals = {
         "output_torque": c.D_m * p_u, "motor_flow": q_motor, "delivery_flow": Q_out_total,
         "relief_flow": Q_rv, "accumulator_flow": Q_acc, "valve_direction": float(valve.s),
@@ -397,12 +401,11 @@ def simulate_reference(pset, duration: float, t_eval=None, rtol: float = 1e-6,
 def sample_signals(t_out: np.ndarray, segments, c) -> dict:
     """Evaluate states and derived signals on t_out from the segments' dense output (MODEL.md 4)."""
     states = np.full((c.n_states, t_out.size), np.nan)
-    owner = np.full(t_out.size, -1)
+    owner = np.zeros(t_out.size, dtype=int)
     for k, (t0, t1, dense, _) in enumerate(segments):   # later segments win at shared boundaries
         mask = (t_out >= t0) & (t_out <= t1)
         if mask.any():
-            states[:, mask] = dense(t_out[mask])
-            owner[mask] = k
+            states[:, mask], owner[mask] = dense(t_out[mask]), k
     signals = {name: states[i].copy() for i, name in enumerate(STATE_SIGNALS)}
     if c.i_theta is not None:
         signals["motor_angle"] = states[c.i_theta].copy()

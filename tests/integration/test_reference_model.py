@@ -36,8 +36,9 @@ def test_air_mass_and_first_law_per_chamber(paper):
     m = p*V/(R*T) changes by the integral of the net mass flow, and U = p*V/(kappa-1) changes by
     the integral of enthalpy inflow + wall heat - p*dV/dt. V is rebuilt here from section 3.4 and
     the section 5 dead volume (A_p*10 mm + 20 cm^3). Integrals: trapezoid on a 0.05 ms grid.
-    Tolerance: 1e-5 of the chamber's largest mass / energy in the run (solver rtol is 1e-6;
-    the errors seen are about 1e-6).
+    Tolerance: 2e-5 of the chamber's largest mass / energy in the run (solver rtol is 1e-6;
+    errors of 1e-7 to 5e-6 are seen, set by the per-state atol). Mutations tried: c_v for c_p
+    in the inflow term of dT/dt gives a mass error of 0.37; T for T_up in dp/dt gives 1.3e-2.
     """
     duration = 2.0
     t = np.linspace(0.0, duration, 40001)
@@ -53,10 +54,10 @@ def test_air_mass_and_first_law_per_chamber(paper):
         p, T = s[f"air_pressure_{i}"], s[f"air_temperature_{i}"]
         m = p * V / (R * T)
         mass_in = np.trapezoid(s[f"air_mass_flow_{i}"], t)
-        assert m[-1] - m[0] == pytest.approx(mass_in, abs=1e-5 * m.max())
+        assert m[-1] - m[0] == pytest.approx(mass_in, abs=2e-5 * m.max())
         U = p * V / (kappa - 1.0)
         energy_in = np.trapezoid(s[f"air_enthalpy_flow_{i}"] + s[f"heat_flow_{i}"] - p * dV, t)
-        assert U[-1] - U[0] == pytest.approx(energy_in, abs=1e-5 * U.max())
+        assert U[-1] - U[0] == pytest.approx(energy_in, abs=2e-5 * U.max())
     # the supply did charge chamber 1 and the piston did move most of the stroke
     assert np.trapezoid(s["supply_mass_flow"], t) > 0.05
     assert x[-1] > 0.8 * L

@@ -105,11 +105,13 @@ class ParameterSet:
     values: Mapping[str, Any]
     origins: Mapping[str, str]
     source: Mapping[str, Any] = field(default_factory=dict)
+    provenance: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
         object.__setattr__(self, "values", MappingProxyType(dict(self.values)))
         object.__setattr__(self, "origins", MappingProxyType(dict(self.origins)))
         object.__setattr__(self, "source", MappingProxyType(dict(self.source)))
+        object.__setattr__(self, "provenance", MappingProxyType(dict(self.provenance)))
         _validate(self)
 
     def __getitem__(self, name: str):
@@ -123,18 +125,25 @@ class ParameterSet:
         """A new set with ``changes`` applied. Strings carry units (``"1100 mm"``); plain numbers
         are SI when ``numbers_are_si`` (the Python API), rejected for dimensional parameters
         otherwise (files and the command line)."""
-        values, origins = dict(self.values), dict(self.origins)
+        values, origins, provenance = dict(self.values), dict(self.origins), dict(self.provenance)
         for name, raw in changes.items():
             spec = SPECS_BY_NAME.get(name)
             if spec is None:
                 raise _unknown(name, origin)
             values[name] = _convert(spec, raw, origin, numbers_are_si)
             origins[name] = origin
-        return ParameterSet(self.name, values, origins, self.source)
+            provenance.pop(name, None)
+        return ParameterSet(self.name, values, origins, self.source, provenance)
 
     def quantity_text(self, name: str) -> str:
         """The value of ``name`` as text with its display unit (``"900 mm"``)."""
         return format_quantity(self[name], SPECS_BY_NAME[name])
+
+    def source_of(self, name: str) -> str:
+        """Where the value of ``name`` came from: the file or option, and the evidence tag."""
+        origin = self.origins.get(name, "")
+        tag = self.provenance.get(name)
+        return f"{origin} [{tag}]" if tag else origin
 
     def rows(self) -> list[dict[str, str]]:
         """One row per parameter: name, value, unit, allowed range, symbol, meaning, source."""
@@ -145,7 +154,7 @@ class ParameterSet:
             number, _, unit = text.partition(" ") if spec.kind in ("float", "float_or_auto") else (text, "", "")
             rows.append(dict(name=spec.name, value=number, unit=unit, range=spec.range_text(),
                              symbol=spec.symbol, description=spec.description,
-                             pressure=spec.pressure_reference, source=self.origins.get(spec.name, "")))
+                             pressure=spec.pressure_reference, source=self.source_of(spec.name)))
         return rows
 
     def to_toml(self) -> str:
@@ -165,6 +174,9 @@ class ParameterSet:
             rendered = ("true" if value else "false") if spec.kind == "bool" else _toml_value(
                 float(text) if spec.kind == "float" and not spec.display_unit else text)
             lines.append(f"{key} = {rendered}")
+        if self.provenance:
+            lines += ["", "[provenance]"]
+            lines += [f"{_toml_value(k)} = {_toml_value(v)}" for k, v in self.provenance.items()]
         return "\n".join(lines) + "\n"
 
     def to_dict(self) -> dict[str, Any]:
@@ -224,20 +236,24 @@ def _read_toml(path: Path, origin: str) -> dict:
 
 def _from_data(data: dict, origin: str, default_name: str, _seen: tuple = ()) -> ParameterSet:
     source = dict(data.pop("source", {}) or {})
-    if not isinstance(source, dict):
-        raise ParameterError(f"[source] in {origin} must be a table")
+    provenance = data.pop("provenance", {}) or {}
+    if not isinstance(source, dict) or not isinstance(provenance, dict):
+        raise ParameterError(f"[source] and [provenance] in {origin} must be tables")
+    for name in provenance:
+        if name not in SPECS_BY_NAME:
+            raise _unknown(name, f"{origin} [provenance]")
     extends = source.get("extends")
     flat = _flatten(data, origin)
     for name in flat:
         if name not in SPECS_BY_NAME:
             raise _unknown(name, origin)
     if extends is None:
-        base_values, base_origins = {}, {}
+        base_values, base_origins, base_provenance = {}, {}, {}
     else:
         if extends in _seen:
             raise ParameterError(f"parameter set {origin} extends {extends!r} in a cycle")
         base = load_parameter_set(extends, _seen=_seen + (default_name,))
-        base_values, base_origins = dict(base.values), dict(base.origins)
+        base_values, base_origins, base_provenance = dict(base.values), dict(base.origins), dict(base.provenance)
         merged_source = dict(base.source)
         merged_source.update(source)
         source = merged_source
@@ -246,13 +262,15 @@ def _from_data(data: dict, origin: str, default_name: str, _seen: tuple = ()) ->
         spec = SPECS_BY_NAME[name]
         values[name] = _convert(spec, raw, origin, numbers_are_si=False)
         origins[name] = origin
+        base_provenance.pop(name, None)
+    base_provenance.update({k: str(v) for k, v in provenance.items()})
     source.setdefault("name", default_name)
     missing = [s.name for s in SPECS if s.name not in values]
     if missing:
         raise ParameterError(f"parameter file {origin} is missing {', '.join(missing[:5])}"
                              f"{' ...' if len(missing) > 5 else ''}; add [source] extends = \"paper\" "
                              f"to start from the built-in set")
-    return ParameterSet(str(source.get("name", default_name)), values, origins, source)
+    return ParameterSet(str(source.get("name", default_name)), values, origins, source, base_provenance)
 
 
 def load_parameter_set(name_or_path: str | Path = "paper", _seen: tuple = ()) -> ParameterSet:
