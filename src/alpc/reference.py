@@ -34,7 +34,7 @@ class ReferenceResult:
     signals: dict
     reversal_times: list
     nfev: int               # right-hand-side calls reported by the solver (Jacobian calls excluded)
-    wall_time: float        # seconds
+    wall_time: float        # seconds for the whole call (integration and sampling)
     rhs_calls: int = 0      # every right-hand-side call, Jacobian finite differences included
     njev: int = 0
     segments: int = 0
@@ -392,9 +392,8 @@ def simulate_reference(pset, duration: float, t_eval=None, rtol: float = 1e-6,
         t, y = sol.t[-1], sol.y[:, -1].copy()
         if sol.status == 1:                                   # trigger reached
             pending = t + c.t_d
-    wall_time = time.perf_counter() - wall_start
-
-    return ReferenceResult(t_out, sample_signals(t_out, segments, c), reversal_times, nfev, wall_time,
+    signals = sample_signals(t_out, segments, c)
+    return ReferenceResult(t_out, signals, reversal_times, nfev, time.perf_counter() - wall_start,
                            rhs_calls=counters["rhs"], njev=njev, segments=len(segments))
 
 

@@ -49,8 +49,7 @@ def to_si(text_or_number, spec, origin: str) -> float:
     ureg = registry()
     try:
         quantity = ureg.Quantity(text)
-    except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError, ValueError, TypeError,
-            AttributeError, SyntaxError, KeyError) as exc:
+    except Exception as exc:  # pint raises many types (even AssertionError) on malformed text
         raise ParameterError(f"{spec.name} = {text!r} cannot be read as a quantity ({exc}); expected "
                              f"a value in {spec.display_unit or 'no unit'}{where}") from None
     if not isinstance(quantity, ureg.Quantity):  # a bare number parsed from a string

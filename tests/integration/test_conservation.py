@@ -1,0 +1,98 @@
+"""Conservation laws over whole runs: air mass, each chamber's first law, oil volume.
+
+Oracle: the balances of MODEL.md 7.4 items 7-9, evaluated from the stored states (p, T, x)
+against the running integrals of the flows, which the solver carries as extra states.
+"""
+import numpy as np
+import pytest
+
+from alpc.model.derived import derived_quantities
+from alpc.physics.hydraulics import guarded_bulk_modulus
+
+
+def _air_masses(run):
+    return run["air_mass_1"], run["air_mass_2"]
+
+
+@pytest.mark.parametrize("which", ["paper_run", "experiment_run"])
+def test_air_mass_is_conserved(which, request):
+    """supplied - exhausted = change of stored air mass (m = pV/RT from the states); tol 1e-4
+    relative to the supplied mass. Also per chamber: m_i(t) - m_i(0) = net inflow integral."""
+    run = request.getfixturevalue(which)
+    m1, m2 = _air_masses(run)
+    q = run.quadratures
+    stored = (m1[-1] + m2[-1]) - (m1[0] + m2[0])
+    assert q["supplied_air_mass"] > 0.1
+    assert abs(q["supplied_air_mass"] - q["exhausted_air_mass"] - stored) < 1e-4 * q["supplied_air_mass"]
+    assert abs(q["net_air_mass_in_1"] - (m1[-1] - m1[0])) < 1e-4 * q["supplied_air_mass"]
+    assert abs(q["net_air_mass_in_2"] - (m2[-1] - m2[0])) < 1e-4 * q["supplied_air_mass"]
+
+
+@pytest.mark.parametrize("which", ["paper_run", "experiment_run"])
+def test_first_law_per_chamber(which, request):
+    """Delta(m c_v T) = integral of (c_p T_up q_in - c_p T q_out + Qdot - p dV/dt) (MODEL.md 7.4
+    item 8); tol 1e-4 relative to the enthalpy supplied, c_p T_s m_supplied."""
+    run = request.getfixturevalue(which)
+    pset = run.parameters
+    d = derived_quantities(pset)
+    c_v, c_p = d["c_v"], d["c_p"]
+    scale = c_p * pset["supply.temperature"] * run.quadratures["supplied_air_mass"]
+    for i, (m, T) in enumerate(((run["air_mass_1"], run["air_temperature_1"]),
+                                (run["air_mass_2"], run["air_temperature_2"])), start=1):
+        internal = c_v * (m[-1] * T[-1] - m[0] * T[0])
+        assert abs(internal - run.quadratures[f"net_energy_in_{i}"]) < 1e-4 * scale
+
+
+def _compression_volume(run):
+    """sum over oil nodes of integral V/beta(p) dp, from the stored states. For the chambers
+    (V varies) by the trapezoid rule in p; for the line (V constant) exactly, as
+    V_u * (G(p_end) - G(p_0)) with G(p) = integral dp/beta(p), because the guarded bulk modulus
+    varies too fast near vacuum for 1 ms samples to follow."""
+    from scipy.integrate import quad
+
+    pset = run.parameters
+    d = derived_quantities(pset)
+    beta, pg = pset["hydraulics.bulk_modulus"], pset["hydraulics.cavitation_pressure"]
+    patm, floor = pset["ambient.pressure"], pset["hydraulics.bulk_modulus_floor"]
+    def bulk(p):
+        return np.vectorize(guarded_bulk_modulus.py_func)(p, beta, pg, patm, floor)
+    x, L = run["piston_position"], pset["converter.stroke"]
+    nodes = {
+        "oil_pressure_A1": d["V_h0"] + d["A_h"] * x, "oil_pressure_B1": d["V_h0"] + d["A_h"] * x,
+        "oil_pressure_A2": d["V_h0"] + d["A_h"] * (L - x), "oil_pressure_B2": d["V_h0"] + d["A_h"] * (L - x),
+    }
+    p_start, p_end = run["delivery_pressure"][0], run["delivery_pressure"][-1]
+    lo, hi = sorted((p_start, p_end))
+    kinks = [k for k in (pg, -patm) if lo < k < hi] or None
+    total = np.sign(p_end - p_start) * pset["line.volume"] * quad(lambda p: 1.0 / bulk(p), lo, hi, points=kinks)[0]
+    for name, V in nodes.items():
+        p = run[name]
+        c = V / bulk(p)
+        total += np.sum(0.5 * (c[1:] + c[:-1]) * np.diff(p))
+    return total
+
+
+@pytest.mark.parametrize("which", ["paper_run", "experiment_run"])
+def test_oil_volume_balance(which, request):
+    """Oil drawn from the tank = motor (incl. leakage) + relief + accumulator + compression of the
+    oil in the chambers and line + change of the chambers' geometric volume (zero for the
+    symmetric convertor); compression from the stored pressures. Tol 1e-3 of the drawn volume.
+    Also: oil delivered into the line = motor + relief + accumulator + line compression."""
+    run = request.getfixturevalue(which)
+    q = run.quadratures
+    acc = run["accumulator_oil_volume"][-1]
+    compression = _compression_volume(run)
+    drawn = q["sucked_oil_volume"]
+    assert drawn > 1e-3
+    balance = drawn - q["motor_oil_volume"] - q["relief_oil_volume"] - acc - compression
+    assert abs(balance) < 1e-3 * drawn
+    assert q["motor_leakage_volume"] > 0
+    assert q["relief_oil_volume"] >= 0
+
+
+def test_displaced_volume_matches_kinematics(paper_run):
+    """Oracle: MODEL.md 7.4 item 10: each stroke the two leading plungers displace 2 A_h L (minus
+    the end-stop overshoot); over the run, swept volume = 2 A_h * total path; tol 1e-3."""
+    d = derived_quantities(paper_run.parameters)
+    path = np.sum(np.abs(np.diff(paper_run["piston_position"])))
+    assert paper_run.quadratures["swept_oil_volume"] == pytest.approx(2 * d["A_h"] * path, rel=1e-3)

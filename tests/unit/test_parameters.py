@@ -1,0 +1,139 @@
+"""Parameter catalogue, sets, units and validation. Oracles: the values written in the set files
+and MODEL.md section 5, pint conversions, and the error contract (name, value, expectation, origin)."""
+import math
+
+import pytest
+
+from alpc.errors import ParameterError
+from alpc.model.derived import derived_quantities
+from alpc.parameters import SPECS, builtin_set_names, load_parameter_set, parse_assignment
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_parameter_set("paper")
+
+
+def test_builtin_sets_and_paper_values(paper):
+    """Oracle: MODEL.md section 5 defaults in SI."""
+    assert {"paper", "paper-experiment"} <= set(builtin_set_names())
+    assert paper["converter.stroke"] == pytest.approx(0.9)
+    assert paper["converter.area_ratio"] == 8
+    assert paper["supply.pressure"] == pytest.approx(0.6e6)
+    assert paper["hydraulics.orifice_diameter"] == pytest.approx(2.5e-3)
+    assert paper["motor.displacement"] == pytest.approx(10e-6)  # per revolution
+    assert paper["accumulator.enabled"] is False and paper["relief_valve.enabled"] is False
+    assert "10.1177/1687814016672784" in paper.source["citation"]
+
+
+def test_experiment_set_extends_paper(paper):
+    """Oracle: the paper's test station, 0.67 MPa input, relief 1.56 MPa, accumulator on."""
+    exp = load_parameter_set("paper-experiment")
+    assert exp["supply.pressure"] == pytest.approx(0.67e6)
+    assert exp["relief_valve.enabled"] and exp["accumulator.enabled"]
+    assert exp["relief_valve.cracking_pressure"] == pytest.approx(1.56e6)
+    assert exp["converter.stroke"] == paper["converter.stroke"]
+
+
+def test_derived_quantities_match_model_md(paper):
+    """Oracle: MODEL.md section 5 derived numbers: A_h = 4.909e-4 m^2, V_p0 = 9.85e-5 m^3,
+    V_h0 = 7.45e-6 m^3, D_m = 1.5915e-6 m^3/rad, stall 4.65 MPa, breakout 0.44 MPa; tol 0.5 %."""
+    d = derived_quantities(paper)
+    assert d["A_h"] == pytest.approx(4.909e-4, rel=5e-4)
+    assert d["V_p0"] == pytest.approx(9.85e-5, rel=5e-3)
+    assert d["V_h0"] == pytest.approx(7.45e-6, rel=5e-3)
+    assert d["D_m"] == pytest.approx(1.5915e-6, rel=5e-4)
+    assert d["stall_pressure"] == pytest.approx(4.647e6, rel=5e-3)
+    assert d["breakout_pressure"] == pytest.approx(0.44e6, rel=5e-3)
+    n6 = derived_quantities(paper.with_values({"converter.area_ratio": 6}))
+    assert math.sqrt(4 * n6["A_h"] / math.pi) == pytest.approx(28.9e-3, rel=2e-3)
+
+
+def test_every_parameter_is_declared_described_and_in_the_paper_set(paper):
+    """Meta-test (python-control style): every spec has a description and a value in `paper`."""
+    for spec in SPECS:
+        assert spec.description
+        assert spec.name in paper.values
+        assert paper.source_of(spec.name)
+
+
+def test_toml_round_trip(paper, tmp_path):
+    """Oracle: to_toml -> load gives back the same SI values (relative 1e-9)."""
+    changed = paper.with_values({"converter.stroke": "1100 mm", "relief_valve.enabled": True})
+    path = tmp_path / "design.toml"
+    path.write_text(changed.to_toml())
+    back = load_parameter_set(path)
+    for name, value in changed.values.items():
+        if isinstance(value, float):
+            assert back[name] == pytest.approx(value, rel=1e-9), name
+        else:
+            assert back[name] == value, name
+
+
+def test_user_file_extends_and_units(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text('[source]\nextends = "paper"\nname = "mine"\n[converter]\nstroke = "1.1 m"\n'
+                    '[motor]\ndisplacement = "12 cm^3/rev"\n')
+    pset = load_parameter_set(path)
+    assert pset.name == "mine" and pset["converter.stroke"] == pytest.approx(1.1)
+    assert pset["motor.displacement"] == pytest.approx(12e-6)
+    assert pset.origins["converter.stroke"] == str(path)
+
+
+def test_with_values_is_immutable(paper):
+    changed = paper.with_values({"converter.stroke": "700 mm"}, origin="--set", numbers_are_si=False)
+    assert changed["converter.stroke"] == pytest.approx(0.7)
+    assert paper["converter.stroke"] == pytest.approx(0.9)
+    with pytest.raises(TypeError):
+        paper.values["converter.stroke"] = 1.0
+
+
+@pytest.mark.parametrize("changes, fragments", [
+    ({"converter.strok": "1 m"}, ["unknown parameter 'converter.strok'", "did you mean converter.stroke", "my.toml"]),
+    ({"stroke": "1 m"}, ["did you mean converter.stroke"]),
+    ({"converter.stroke": "900"}, ["converter.stroke", "has no unit", "mm"]),
+    ({"converter.stroke": "900 kg"}, ["converter.stroke", "wrong unit"]),
+    ({"converter.stroke": "-0.9 m"}, ["converter.stroke = -900 mm must be > 0 mm", "(from my.toml)"]),
+    ({"converter.area_ratio": "1"}, ["converter.area_ratio = 1 must be > 1"]),
+    ({"supply.pressure": "0 MPa"}, ["supply.pressure = 0 MPa must be > 0 MPa", "gauge"]),
+    ({"supply.pressure": "-0.2 MPa"}, ["supply.pressure"]),
+    ({"relief_valve.cracking_pressure": "0 MPa"}, ["relief_valve.cracking_pressure"]),
+    ({"converter.piston_mass": "0 kg"}, ["converter.piston_mass"]),
+    ({"line.volume": "-1 L"}, ["line.volume"]),
+    ({"motor.displacement": "10 cm^3"}, ["motor.displacement", "per-revolution"]),
+    ({"friction.coulomb": "200 N"}, ["friction.coulomb", "must not exceed friction.static"]),
+    ({"valve.switch_margin": "500 mm"}, ["valve.switch_margin", "half of converter.stroke"]),
+    ({"converter.area_ratio_mode": "both"}, ["converter.area_ratio_mode", "fixed_Ap, fixed_Ah"]),
+    ({"accumulator.enabled": "maybe"}, ["accumulator.enabled", "true or false"]),
+    ({"converter.stroke": "nan m"}, ["converter.stroke", "finite"]),
+    ({"converter.stroke": "1 m +"}, ["converter.stroke", "cannot be read"]),
+])
+def test_bad_values_give_one_clear_error(paper, changes, fragments):
+    """Oracle: the error contract of STYLE.md item 8: parameter, value, expectation, origin."""
+    with pytest.raises(ParameterError) as info:
+        paper.with_values(changes, origin="my.toml", numbers_are_si=False)
+    message = str(info.value)
+    assert "\n" not in message
+    for fragment in fragments:
+        assert fragment in message
+
+
+def test_broken_and_missing_files(tmp_path):
+    with pytest.raises(ParameterError, match="does not exist"):
+        load_parameter_set(tmp_path / "nope.toml")
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[converter\nstroke = 1")
+    with pytest.raises(ParameterError, match="not valid TOML"):
+        load_parameter_set(broken)
+    partial = tmp_path / "partial.toml"
+    partial.write_text('[converter]\nstroke = "1 m"\n')
+    with pytest.raises(ParameterError, match='extends = "paper"'):
+        load_parameter_set(partial)
+    with pytest.raises(ParameterError, match="neither a built-in parameter set"):
+        load_parameter_set("no-such-set")
+
+
+def test_parse_assignment():
+    assert parse_assignment("converter.stroke=1100mm") == ("converter.stroke", "1100mm")
+    with pytest.raises(ParameterError, match="NAME=VALUE"):
+        parse_assignment("converter.stroke")
