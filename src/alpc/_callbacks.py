@@ -6,7 +6,9 @@ the packed parameters (with the valve mode slots), then scratch space for the si
 callback allocates.
 """
 import numpy as np
-from numba import carray, cfunc, types
+from llvmlite import ir
+from numba import carray, cfunc, njit, types
+from numba.extending import intrinsic
 
 from alpc import _sundials
 from alpc.model import layout as L
@@ -37,3 +39,47 @@ def root(t, y, gout, user_data):
     buf = carray(user_data, (N_BUFFER,), dtype=np.float64)
     gout[0] = switch_function(carray(_nv_data(y), (N_INTEGRATED,)), buf[:L.N_PARAMS])
     return 0
+
+
+# --- the output loop, compiled too: Python is crossed only at valve events -----------------
+@intrinsic
+def _voidptr(typingctx, address):
+    """An integer address as a void pointer."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], ir.IntType(8).as_pointer())
+    return types.voidptr(types.uintp), codegen
+
+
+@intrinsic
+def _doubleptr(typingctx, address):
+    """An integer address as a pointer to double."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], ir.DoubleType().as_pointer())
+    return types.CPointer(types.double)(types.uintp), codegen
+
+
+_cvode = types.ExternalFunction(
+    "CVode", types.intc(types.voidptr, types.double, types.voidptr, types.CPointer(types.double), types.intc))
+
+
+@njit(cache=True)
+def advance(mem_address, y_address, t_return, t_out, k, Y, direction, previous, switched, P):
+    """Call CVode for the output times t_out[k:], storing states and valve modes, until the end
+    or until CVode returns anything but success (root, stop time or failure).
+    Returns (flag, next k); the time CVode stopped at is left in t_return[0]."""
+    mem = _voidptr(mem_address)
+    yv = _voidptr(y_address)
+    y = carray(_nv_data(yv), (N_INTEGRATED,))
+    tp = _doubleptr(t_return.ctypes.data)
+    n = t_out.shape[0]
+    while k < n:
+        flag = _cvode(mem, t_out[k], yv, tp, 1)
+        if flag != 0:
+            return flag, k
+        for i in range(L.N_STATES):
+            Y[k, i] = y[i]
+        direction[k] = P[L.K_MODE_DIRECTION]
+        previous[k] = P[L.K_MODE_PREVIOUS]
+        switched[k] = P[L.K_MODE_SWITCH_TIME]
+        k += 1
+    return 0, k

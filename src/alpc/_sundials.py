@@ -64,7 +64,8 @@ def libraries():
             for name in ("core", "nvecserial", "sunmatrixdense", "sunlinsoldense", "cvode")}
     import llvmlite.binding as llvm
 
-    llvm.load_library_permanently(_find("nvecserial"))  # lets compiled callbacks call N_VGetArrayPointer
+    for name in ("nvecserial", "cvode"):  # compiled code calls N_VGetArrayPointer and CVode by name
+        llvm.load_library_permanently(_find(name))
     core, nv, mat, ls, cv = (libs[k] for k in ("core", "nvecserial", "sunmatrixdense", "sunlinsoldense", "cvode"))
 
     def sig(fn, res, *args):

@@ -152,30 +152,28 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     Y[0] = y0
     direction[0], previous[0], switched[0] = P[L.K_MODE_DIRECTION], P[L.K_MODE_PREVIOUS], P[L.K_MODE_SWITCH_TIME]
     out = SolverOutput(t_out, Y, direction, previous, switched)
-    tret = ctypes.c_double()
-    cv, mem, yv = solver.cv, solver.mem, solver.y
+    from alpc._callbacks import advance
+
+    t_return = np.zeros(1)
     k = 1
     try:
         while k < n_out:
-            flag = cv.CVode(mem, t_out[k], yv, ctypes.byref(tret), 1)
+            flag, k = advance(solver.mem.value, solver.y, t_return, t_out, k, Y, direction, previous, switched, P)
+            t_now = float(t_return[0])
             if flag == 0:
-                Y[k] = solver.y_view
-                direction[k], previous[k], switched[k] = (P[L.K_MODE_DIRECTION], P[L.K_MODE_PREVIOUS],
-                                                          P[L.K_MODE_SWITCH_TIME])
-                k += 1
-            elif flag == 2:  # end-of-stroke trigger: the reversal follows after the dead time
-                out.trigger_times.append(tret.value)
+                break
+            if flag == 2:  # end-of-stroke trigger: the reversal follows after the dead time
+                out.trigger_times.append(t_now)
                 P[L.K_MODE_PENDING] = 1.0
-                t_switch = tret.value + P[L.K_T_D]
                 if P[L.K_T_D] <= 0.0:
-                    _reverse(solver, P, tret.value, out)
+                    _reverse(solver, P, t_now, out)
                 else:
-                    cv.CVodeSetStopTime(mem, t_switch)
+                    solver.cv.CVodeSetStopTime(solver.mem, t_now + P[L.K_T_D])
             elif flag == 1:  # stop time reached: the valve reverses now
-                _reverse(solver, P, tret.value, out)
+                _reverse(solver, P, t_now, out)
             else:
                 raise SolverError(
-                    f"solver failed at t = {tret.value:.6g} s with {_modes_text(P)}: "
+                    f"solver failed at t = {t_now:.6g} s with {_modes_text(P)}: "
                     f"{FLAG_TEXT.get(flag, f'CVODE flag {flag}')}; {ADVICE}")
         solver.collect_statistics()
         out.quadratures = solver.q_view.copy()
