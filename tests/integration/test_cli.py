@@ -1,0 +1,85 @@
+"""The command line end to end (called in-process through alpc.cli.main). Oracles: the issue's
+file contract (names, headers with units, summary keys) and exit codes 0/2/3 with nothing written
+on failure."""
+import json
+
+import pandas as pd
+import pytest
+
+from alpc import cli
+from alpc.errors import SolverError
+
+SUMMARY_KEYS = {"mean_torque_Nm", "variance_torque", "mean_speed_rpm", "variance_speed", "mean_flow_lpm",
+                "variance_flow", "strokes", "cycles", "cycle_period_s", "peak_pressure_MPa", "air_mass_used_kg",
+                "solver", "parameter_set", "parameters", "alpc_version"}
+
+
+def test_simulate_writes_every_output(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = cli.main(["simulate", "--out", str(out), "--set", "converter.stroke=1100mm",
+                     "--set", "supply.pressure=0.7MPa", "--duration", "20s"])
+    assert code == 0
+    assert {p.name for p in out.iterdir()} == {"timeseries.csv", "summary.json", "overview.png", "parameters.toml"}
+    frame = pd.read_csv(out / "timeseries.csv")
+    for header in ("time [s]", "motor_speed [r/min]", "output_torque [N m]", "delivery_pressure [MPa gauge]",
+                   "air_pressure_1 [MPa abs]", "air_temperature_2 [K]", "air_mass_1 [g]", "valve_direction [-]",
+                   "motor_flow [L/min]", "relief_flow [L/min]", "delivery_flow_A2 [L/min]",
+                   "suction_flow_B1 [L/min]", "supply_mass_flow [g/s]", "accumulator_oil_volume [L]"):
+        assert header in frame.columns, header
+    assert frame["time [s]"].iloc[-1] == pytest.approx(20.0)
+    summary = json.loads((out / "summary.json").read_text())
+    assert SUMMARY_KEYS <= set(summary)
+    assert summary["parameters"]["converter.stroke"] == "1100 mm"
+    assert summary["parameters"]["supply.pressure"] == "0.7 MPa"
+    assert summary["cycles"] == summary["strokes"] // 2 and summary["strokes"] >= 5
+    # the CSV carries the same physics as the summary: mean speed over the same window
+    t, n = frame["time [s]"].to_numpy(), frame["motor_speed [r/min]"].to_numpy()
+    a, b = summary["metric_window_s"]
+    inside = (t >= a) & (t <= b)
+    assert n[inside].mean() == pytest.approx(summary["mean_speed_rpm"], rel=2e-3)
+    assert "torque" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--set", "converter.stroke=-900mm"], "converter.stroke = -900 mm must be > 0 mm"),
+    (["--set", "converter.strok=900mm"], "did you mean converter.stroke"),
+    (["--set", "converter.stroke=900"], "has no unit"),
+    (["--set", "converter.stroke"], "NAME=VALUE"),
+    (["--params", "missing.toml"], "does not exist"),
+    (["--duration", "abc"], "--duration"),
+    (["--duration=-3s"], "duration"),
+])
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, argv, fragment):
+    out = tmp_path / "out"
+    code = cli.main(["simulate", "--out", str(out), *argv])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert fragment in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+    assert not list(tmp_path.iterdir())  # no staging folder left behind either
+
+
+def test_solver_failure_exits_3_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    def failing(*args, **kwargs):
+        raise SolverError("solver failed at t = 1.2 s with valve direction +1: test; try X")
+
+    monkeypatch.setattr("alpc.simulation.simulate", failing)
+    code = cli.main(["simulate", "--out", str(tmp_path / "out")])
+    assert code == 3
+    assert "t = 1.2 s" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+def test_params_list_and_show(capsys, tmp_path):
+    assert cli.main(["params", "list"]) == 0
+    listing = capsys.readouterr().out
+    assert "paper " in listing and "paper-experiment" in listing
+    assert cli.main(["params", "show", "paper-experiment"]) == 0
+    shown = capsys.readouterr().out
+    line = next(l for l in shown.splitlines() if l.startswith("relief_valve.cracking_pressure"))
+    assert "1.56" in line and "MPa" in line and "> 0 MPa" in line and "P (paper)" in line
+    assert sum(1 for l in shown.splitlines() if "." in l.split(" ")[0]) >= 60
+    design = tmp_path / "d.toml"
+    design.write_text('[source]\nextends = "paper"\n[converter]\nstroke = "1.1 m"\n')
+    assert cli.main(["params", "show", str(design)]) == 0
+    assert "1100" in next(l for l in capsys.readouterr().out.splitlines() if l.startswith("converter.stroke"))
