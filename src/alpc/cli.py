@@ -6,11 +6,17 @@ nothing written; 3 solver failure, with the time, valve mode and advice, and not
 from __future__ import annotations
 
 import argparse
+import importlib
+import importlib.util
 import sys
 
 from alpc.errors import AlpcError, SolverError
 
 EXIT_BAD_INPUT, EXIT_SOLVER = 2, 3
+
+# Further sub-commands live in their own modules, each with register(subparsers); every
+# sub-command's function returns an exit code and raises AlpcError subclasses for bad input.
+_COMMAND_MODULES = ("alpc.cli_sweep", "alpc.cli_study", "alpc.cli_data")
 
 
 def _time_value(text: str, option: str) -> float:
@@ -130,6 +136,9 @@ def build_parser() -> argparse.ArgumentParser:
     show = psub.add_parser("show", help="every parameter with value, unit, range and source")
     add_params(show, positional=True)
     show.set_defaults(func=_cmd_params_show)
+    for module_name in _COMMAND_MODULES:
+        if importlib.util.find_spec(module_name) is not None:
+            importlib.import_module(module_name).register(sub)
     return parser
 
 
