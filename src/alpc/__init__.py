@@ -1,2 +1,35 @@
-"""alpc: simulate compressed-air power systems with an air-liquid pressurization convertor."""
+"""alpc: simulate compressed-air power systems with an air-liquid pressurization convertor.
+
+The public API::
+
+    import alpc
+    pset = alpc.load_parameter_set("paper").with_values({"converter.stroke": "1100 mm"})
+    result = alpc.simulate(pset, duration=30.0)
+    result.summary()["mean_torque_Nm"], result.to_dataframe(), result.plot("overview.png")
+"""
 __version__ = "0.1.0"
+
+from alpc.errors import AlpcError, DataError, ParameterError, ScenarioError, SolverError  # noqa: E402
+from alpc.parameters import ParameterSet, builtin_set_names, load_parameter_set  # noqa: E402
+
+
+def __getattr__(name):
+    # simulate/Scenario/Result pull in numba and the compiled model: load them on first use so
+    # `import alpc` stays quick for parameter work and the CLI's help.
+    if name in ("simulate", "Scenario"):
+        from alpc import simulation
+
+        return getattr(simulation, name)
+    if name == "Result":
+        from alpc.results import Result
+
+        return Result
+    if name == "plot_overview":
+        from alpc.plotting import plot_overview
+
+        return plot_overview
+    raise AttributeError(f"module 'alpc' has no attribute {name!r}")
+
+
+__all__ = ["AlpcError", "DataError", "ParameterError", "ParameterSet", "Result", "Scenario", "ScenarioError",
+           "SolverError", "builtin_set_names", "load_parameter_set", "plot_overview", "simulate", "__version__"]
