@@ -47,6 +47,14 @@ def _chamber_paths(chamber, t, P, p, T):
 
 
 @njit(cache=True)
+def _split_path(q, T_up, T):
+    """One path's contributions (q_in T_up, q_out T, q_in, q_out) for a signed inflow q."""
+    if q >= 0.0:
+        return q * T_up, 0.0, q, 0.0
+    return 0.0, -q * T, 0.0, -q
+
+
+@njit(cache=True)
 def _air_chamber(q_sup, q_atm, T_sup_up, T_atm_up, p, T, V, dV, P):
     """dp/dt, dT/dt, net mass flow, net energy flow and wall heat flow of one air chamber
     (MODEL.md 3.4, open-system energy balance; energy_form 'paper' takes T_up = T)."""
@@ -54,22 +62,10 @@ def _air_chamber(q_sup, q_atm, T_sup_up, T_atm_up, p, T, V, dV, P):
     if P[L.K_PAPER_ENERGY] > 0.5:
         T_sup_up = T
         T_atm_up = T
-    h_in = 0.0  # sum q_in * T_up      (enthalpy in / c_p)
-    h_out = 0.0  # sum q_out * T
-    m_in = 0.0
-    m_out = 0.0
-    if q_sup >= 0.0:
-        h_in += q_sup * T_sup_up
-        m_in += q_sup
-    else:
-        h_out -= q_sup * T
-        m_out -= q_sup
-    if q_atm >= 0.0:
-        h_in += q_atm * T_atm_up
-        m_in += q_atm
-    else:
-        h_out -= q_atm * T
-        m_out -= q_atm
+    h_in1, h_out1, m_in1, m_out1 = _split_path(q_sup, T_sup_up, T)
+    h_in2, h_out2, m_in2, m_out2 = _split_path(q_atm, T_atm_up, T)
+    h_in, h_out = h_in1 + h_in2, h_out1 + h_out2  # sum q_in T_up and sum q_out T
+    m_in, m_out = m_in1 + m_in2, m_out1 + m_out2
     A_p, D_p = P[L.K_A_P], P[L.K_D_P]
     area = 2.0 * A_p + math.pi * D_p * V / A_p
     heat = P[L.K_H] * area * (P[L.K_T_A] - T)
