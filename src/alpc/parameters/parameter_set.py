@@ -70,14 +70,16 @@ def _convert(spec: ParameterSpec, raw: Any, origin: str, numbers_are_si: bool):
 def _check_range(spec: ParameterSpec, value, origin: str) -> None:
     if spec.kind not in ("float", "float_or_auto") or value == "auto":
         return
-    where = f" (from {origin})" if origin else ""
-    shown = format_quantity(value, spec)
-    if not math.isfinite(value):
-        raise ParameterError(f"{spec.name} = {shown} must be a finite number{where}")
+    finite = math.isfinite(value)
     low_ok = value > spec.low or (spec.low_inclusive and value == spec.low)
     high_ok = value < spec.high or (spec.high_inclusive and value == spec.high)
-    if not (low_ok and high_ok):
-        raise ParameterError(f"{spec.name} = {shown} must be {spec.range_text()}{where}")
+    if finite and low_ok and high_ok:
+        return  # the message (pint formatting) is built only on failure: validation is on sweeps' path
+    where = f" (from {origin})" if origin else ""
+    shown = format_quantity(value, spec)
+    if not finite:
+        raise ParameterError(f"{spec.name} = {shown} must be a finite number{where}")
+    raise ParameterError(f"{spec.name} = {shown} must be {spec.range_text()}{where}")
 
 
 def _flatten(data: Mapping, origin: str, prefix: str = "") -> dict[str, Any]:

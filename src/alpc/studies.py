@@ -1,0 +1,135 @@
+"""The paper's one-factor studies (its Figures 7-22) and studies on any grid.
+
+Each study varies one parameter of the ``paper`` set, the others at the paper's defaults:
+stroke 700/900/1100 mm, area ratio 6/8/10, orifice 2.5/3.0/3.5 mm, input pressure
+0.5/0.6/0.7 MPa (MODEL.md 6.1). ``run_study`` runs the paper's values and a finer grid through
+:func:`alpc.sweep.run_designs` (parallel, optionally on Dask) and keeps the time curves of the
+paper's values for the figures. Nothing is tuned per study.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from alpc.errors import ScenarioError
+from alpc.parameters import ParameterSet, SPECS_BY_NAME, load_parameter_set
+from alpc.parameters.units import to_si
+from alpc.simulation import Scenario, simulate
+
+#: Simulated time of every study run [s]: at least three complete cycles after the first even for
+#: the slowest designs of the fine grids (area ratio 4 cycles in about 14 s).
+STUDY_DURATION = 60.0
+
+
+@dataclass(frozen=True)
+class StudyDefinition:
+    """One of the paper's studies: which parameter, the paper's values and a finer grid
+    (start, stop, count in ``unit``), and the paper's figures it reproduces."""
+
+    key: str
+    parameter: str
+    unit: str
+    paper_values: tuple[float, ...]
+    fine_grid: tuple[float, float, int]
+    figures_curves: str
+    figures_trends: str
+    title: str
+
+    @property
+    def spec(self):
+        return SPECS_BY_NAME[self.parameter]
+
+
+STUDIES: dict[str, StudyDefinition] = {s.key: s for s in (
+    StudyDefinition("stroke", "converter.stroke", "mm", (700.0, 900.0, 1100.0), (500.0, 1500.0, 11),
+                    "Figures 7-8", "Figures 9-10", "piston stroke L"),
+    StudyDefinition("area_ratio", "converter.area_ratio", "", (6.0, 8.0, 10.0), (4.0, 14.0, 11),
+                    "Figures 11-12", "Figures 13-14", "area ratio n"),
+    StudyDefinition("orifice", "hydraulics.orifice_diameter", "mm", (2.5, 3.0, 3.5), (2.0, 4.5, 11),
+                    "Figures 15-16", "Figures 17-18", "oil orifice R"),
+    StudyDefinition("input_pressure", "supply.pressure", "MPa", (0.5, 0.6, 0.7), (0.4, 0.8, 9),
+                    "Figures 19-20", "Figures 21-22", "input pressure p_in (gauge)"),
+)}
+
+
+def _quantity(value: float, unit: str) -> str:
+    return f"{value:g} {unit}".strip() if unit else f"{value:g}"
+
+
+def parse_values(study: StudyDefinition, text: str) -> tuple[float, ...]:
+    """``"500:1500:11"`` (start:stop:count, in the study's unit or with units) or a comma list
+    ``"700mm,900mm"`` -> SI values, each checked against the parameter's allowed range."""
+    origin = f"--values {text}"
+    parts = [p.strip() for p in text.split(":")]
+    if len(parts) == 3:
+        try:
+            count = int(parts[2])
+        except ValueError:
+            raise ScenarioError(f"--values {text!r}: the count after the second ':' must be a whole number") from None
+        if count < 1:
+            raise ScenarioError(f"--values {text!r}: the count must be at least 1")
+        start, stop = (_si(study, p, origin) for p in parts[:2])
+        values = tuple(np.linspace(start, stop, count)) if count > 1 else (start,)
+    elif len(parts) == 1:
+        values = tuple(_si(study, p, origin) for p in text.split(",") if p.strip())
+    else:
+        raise ScenarioError(f"--values {text!r} must be START:STOP:COUNT or a comma-separated list")
+    if not values:
+        raise ScenarioError(f"--values {text!r} gives no values")
+    base = load_parameter_set("paper")
+    for v in values:  # full validation, including combinations
+        base.with_values({study.parameter: float(v)}, origin=origin)
+    return values
+
+
+def _si(study: StudyDefinition, text: str, origin: str) -> float:
+    spec = study.spec
+    has_unit = any(c.isalpha() for c in text.replace("e", "").replace("E", ""))
+    if spec.si_unit and not has_unit:
+        text = f"{text} {study.unit}"
+    return to_si(text if spec.si_unit else float(text), spec, origin)
+
+
+@dataclass
+class StudyResult:
+    """A study's table (one row per value: parameter in SI, every design metric), the SI values
+    run, which of them are the paper's, and the time-series results of the curve values."""
+
+    study: StudyDefinition
+    table: object  # pandas.DataFrame
+    values: tuple[float, ...]
+    paper_values: tuple[float, ...]
+    curves: dict = field(default_factory=dict)  # SI value -> Result
+
+    def parameter_column(self) -> str:
+        from alpc.sweep import parameter_column
+
+        return parameter_column(self.study.parameter)
+
+
+def run_study(key: str, values=None, fine: bool = True, base: ParameterSet | str = "paper",
+              duration: float = STUDY_DURATION, workers=None, scheduler=None, dask_local=None,
+              progress: bool = True, curve_values=None) -> StudyResult:
+    """Run study ``key`` on ``values`` (SI; default: the paper's values plus, if ``fine``, the fine
+    grid). Time curves are kept for ``curve_values`` (default: the paper's values, or the given
+    values when there are at most five)."""
+    from alpc.sweep import run_designs
+
+    study = STUDIES[key]
+    base = base if isinstance(base, ParameterSet) else load_parameter_set(base)
+    factor = to_si(f"1 {study.unit}", study.spec, "") if study.unit else 1.0
+    paper = tuple(v * factor for v in study.paper_values)
+    if values is None:
+        grid = tuple(np.linspace(*study.fine_grid[:2], study.fine_grid[2]) * factor) if fine else ()
+        values = tuple(sorted(set(np.round(paper + grid, 12))))
+        curve_values = paper if curve_values is None else curve_values
+    else:
+        values = tuple(float(v) for v in values)
+        if curve_values is None:
+            curve_values = values if len(values) <= 5 else ()
+    scenario = Scenario(duration=duration)
+    table = run_designs(base, [{study.parameter: v} for v in values], scenario=scenario, workers=workers,
+                        scheduler=scheduler, dask_local=dask_local, progress=progress)
+    curves = {v: simulate(base.with_values({study.parameter: v}), scenario) for v in curve_values}
+    return StudyResult(study, table, values, tuple(v for v in paper if any(np.isclose(v, values))), curves)

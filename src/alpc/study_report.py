@@ -1,0 +1,339 @@
+"""Figures, tables and the report of the paper's studies: does the model reproduce the paper's
+five conclusions? Each verdict is computed from the study tables with the criterion written
+next to it, on the paper's three values and on the finer grid, and says why where it fails.
+"""
+from __future__ import annotations
+
+import base64
+import html
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from alpc.design_metrics import column_name
+
+MEAN = {k: column_name(f"{k}_mean") for k in ("torque", "speed", "flow", "pressure")}
+VAR = {k: column_name(f"{k}_variance") for k in ("torque", "speed", "flow", "pressure")}
+PERIOD = column_name("cycle_period")
+SHARP = column_name("torque_sharp_points_per_cycle")
+EFFICIENCY = column_name("efficiency_load_over_air_exergy")
+
+
+@dataclass
+class Verdict:
+    claim: str
+    status: str  # "reproduced", "partly reproduced", "not reproduced"
+    evidence: str
+
+
+def _values(res, display=True):
+    col = res.table[res.parameter_column()].to_numpy(float)
+    factor = _display_factor(res)
+    return col / factor if display else col
+
+
+def _display_factor(res):
+    from alpc.parameters.units import to_si
+
+    st = res.study
+    return to_si(f"1 {st.unit}", st.spec, "") if st.unit else 1.0
+
+
+def _at(res, column, si_values):
+    x = res.table[res.parameter_column()].to_numpy(float)
+    y = res.table[column].to_numpy(float)
+    return np.array([y[np.argmin(np.abs(x - v))] for v in si_values])
+
+
+def _fmt(values, digits=4):
+    return " / ".join(f"{v:.{digits}g}" for v in values)
+
+
+def _ok(res):
+    return res.table[res.table["status"] == "ok"]
+
+
+def verdict_stroke(res) -> Verdict:
+    """Claim 1: longer stroke -> higher average torque and speed with a diminishing rate;
+    variances fall."""
+    p = res.paper_values
+    t, n = _at(res, MEAN["torque"], p), _at(res, MEAN["speed"], p)
+    vt, vn = _at(res, VAR["torque"], p), _at(res, VAR["speed"], p)
+    rising = np.all(np.diff(t) > 0) and np.all(np.diff(n) > 0)
+    diminishing = rising and (t[2] - t[1]) < (t[1] - t[0])
+    falling_var = np.all(np.diff(vt) < 0) and np.all(np.diff(vn) < 0)
+    rel = (t[2] - t[0]) / t[1]
+    weak = abs(rel) < 0.02  # the paper's figures show a visible rise; under 2 % is direction only
+    status = "reproduced" if rising and diminishing and falling_var and not weak else (
+        "partly reproduced" if rising or falling_var else "not reproduced")
+    why = ("" if status == "reproduced" else
+           f" The trends have the paper's direction{' but are weak (under 2 % over the range)' if weak else ''}."
+           " Physical reason: each reversal costs a fixed overhead (dead time, re-pressurising the dead "
+           "volumes, motor breakout) that is short against the 2-4 s stroke, while the exhaust blow-down "
+           "of the larger chamber grows with L, so the duty factor barely changes with L (MODEL.md 6.2).")
+    return Verdict("1. A longer stroke gives higher average torque and speed, at a diminishing rate, "
+                   "and lower variances.", status,
+                   f"L = 700/900/1100 mm: mean torque {_fmt(t)} N m (change {rel:+.1%} over the range), "
+                   f"mean speed {_fmt(n)} r/min, torque variance {_fmt(vt)} (N m)^2, speed variance "
+                   f"{_fmt(vn)} (r/min)^2. Averages rising: {'yes' if rising else 'no'}; diminishing: "
+                   f"{'yes' if diminishing else 'no'}; variances falling: {'yes' if falling_var else 'no'}.{why}")
+
+
+def verdict_area_ratio(res) -> Verdict:
+    """Claim 2: averages peak and variances dip at n = 8; sharp points at 8 vanish at higher n."""
+    p = res.paper_values
+    t, vt = _at(res, MEAN["torque"], p), _at(res, VAR["torque"], p)
+    sharp = _at(res, SHARP, p)
+    ok = _ok(res)
+    x = ok[res.parameter_column()].to_numpy(float)
+    peak_at = x[np.nanargmax(ok[MEAN["torque"]].to_numpy(float))]
+    var_min_at = x[np.nanargmin(ok[VAR["torque"]].to_numpy(float))]
+    peak8 = t[1] > t[0] and t[1] > t[2]
+    dip8 = vt[1] < vt[0] and vt[1] < vt[2]
+    sharp_ok = sharp[1] > 0 and sharp[2] < sharp[1]
+    n_ok = sum([peak8, dip8, sharp_ok])
+    status = "reproduced" if n_ok == 3 else ("partly reproduced" if peak8 or dip8 else "not reproduced")
+    why = ""
+    if not dip8:
+        why += (" The variance has no first-principles reason to dip at n = 8 (MODEL.md 6.2): in this model "
+                "it follows the size of the intra-stroke ramp, which is largest where the flow is largest.")
+    if not sharp_ok:
+        why += (" The sharp points' presence depends on details (motor breakout, check-valve chatter) the "
+                "paper does not give.")
+    return Verdict("2. The area ratio matters more than the stroke; averages peak and variances are lowest "
+                   "at n = 8; sharp points appear at n = 8 and vanish at higher n.", status,
+                   f"n = 6/8/10: mean torque {_fmt(t)} N m (peak at 8: {'yes' if peak8 else 'no'}); torque "
+                   f"variance {_fmt(vt)} (N m)^2 (minimum at 8: {'yes' if dip8 else 'no'}); torque sharp "
+                   f"points per cycle {_fmt(sharp, 3)}. On the fine grid the mean torque peaks at n = "
+                   f"{peak_at:g} and the torque variance is lowest at n = {var_min_at:g}.{why}")
+
+
+def verdict_orifice(res) -> Verdict:
+    """Claim 3: larger orifice -> much higher flow, speed and torque, faster cycling; the gain
+    saturates (too large an orifice loses the throttling pressure build-up)."""
+    p = res.paper_values
+    q, n, period = _at(res, MEAN["flow"], p), _at(res, MEAN["speed"], p), _at(res, PERIOD, p)
+    rising = np.all(np.diff(q) > 0) and np.all(np.diff(n) > 0)
+    faster = np.all(np.diff(period) < 0)
+    ok = _ok(res)
+    qf = ok[MEAN["flow"]].to_numpy(float)
+    gains = np.diff(qf)
+    saturating = len(gains) >= 3 and gains[-1] < gains[0]
+    status = "reproduced" if rising and faster and saturating else (
+        "partly reproduced" if rising else "not reproduced")
+    return Verdict("3. A larger orifice greatly raises flow, speed and torque and speeds up the cycle, "
+                   "with diminishing returns beyond about 3.5 mm.", status,
+                   f"R = 2.5/3.0/3.5 mm: mean flow {_fmt(q)} L/min, mean speed {_fmt(n)} r/min, cycle "
+                   f"period {_fmt(period)} s. On the fine grid (2.0-4.5 mm) the flow gain per step falls "
+                   f"from {gains[0]:.3g} to {gains[-1]:.3g} L/min (saturating: {'yes' if saturating else 'no'}).")
+
+
+def verdict_input_pressure(res) -> Verdict:
+    """Claim 4: averages rise modestly with p_in; variances basically unchanged (criterion: the
+    torque and speed variances change by less than 10 % of their value at 0.6 MPa)."""
+    p = res.paper_values
+    t, vt, vn = _at(res, MEAN["torque"], p), _at(res, VAR["torque"], p), _at(res, VAR["speed"], p)
+    rising = np.all(np.diff(t) > 0)
+    change_t, change_n = np.ptp(vt) / vt[1], np.ptp(vn) / vn[1]
+    unchanged = change_t < 0.10 and change_n < 0.10
+    status = "reproduced" if rising and unchanged else ("partly reproduced" if rising else "not reproduced")
+    why = ("" if unchanged else
+           " With the accumulator and relief off (the paper-parametric set) nothing caps the pressure peaks, "
+           "so the ramp of each stroke, and with it the variance, grows with p_in; MODEL.md 6.3 found the "
+           "variance flat only with the relief valve on (1.56 MPa).")
+    return Verdict("4. A higher input pressure raises the averages modestly and leaves the variances "
+                   "basically unchanged.", status,
+                   f"p_in = 0.5/0.6/0.7 MPa: mean torque {_fmt(t)} N m; torque variance {_fmt(vt)} (N m)^2 "
+                   f"(range {change_t:.1%} of the 0.6 MPa value), speed variance {_fmt(vn)} (r/min)^2 "
+                   f"(range {change_n:.1%}).{why}")
+
+
+def verdict_waveform(result) -> Verdict:
+    """Claim 5: in each working process torque rises, then declines sharply after a top; at the start
+    the pressure rises until the motor breaks out, then drops. Criteria: in every window stroke the
+    torque maximum lies in the second half of the stroke and the torque falls from its maximum to
+    half of it within 5 % of the stroke time; the start-up pressure peak exceeds the breakout
+    pressure and the pressure then drops by at least 20 %."""
+    from alpc.design_metrics import window_strokes
+    from alpc.model.derived import derived_quantities
+
+    t, torque = result.t, result["output_torque"]
+    late, sharp = [], []
+    for a, b in window_strokes(result):
+        inside = (t >= a) & (t < b)
+        ts, ys = t[inside], torque[inside]
+        k = int(np.argmax(ys))
+        late.append((ts[k] - a) / (b - a) > 0.5)
+        after = np.flatnonzero((t > ts[k]) & (torque < 0.5 * ys[k]))
+        sharp.append(after.size > 0 and (t[after[0]] - ts[k]) < 0.05 * (b - a))
+    first = t < (result.trigger_times[0] if result.trigger_times else t[-1])  # start-up, before the first stroke end
+    p_first = result["delivery_pressure"][first]
+    breakout = derived_quantities(result.parameters)["breakout_pressure"]
+    k = int(np.argmax(p_first))
+    start_ok = p_first[k] > breakout and p_first[k:].min() < 0.8 * p_first[k]
+    status = "reproduced" if all(late) and all(sharp) and start_ok else (
+        "partly reproduced" if any(late) else "not reproduced")
+    return Verdict("5. In each working process the torque and speed rise, then decline sharply after a top "
+                   "(pulse-like flow); at start-up the pressure rises to the motor breakout and then drops.",
+                   status, f"{sum(late)} of {len(late)} strokes peak in their second half, {sum(sharp)} of "
+                   f"{len(sharp)} fall to half their peak within 5 % of the stroke; start-up pressure peak "
+                   f"{p_first[k] * 1e-6:.3g} MPa against a breakout pressure of {breakout * 1e-6:.3g} MPa, "
+                   f"then down to {p_first[k:].min() * 1e-6:.3g} MPa.")
+
+
+VERDICTS = {"stroke": verdict_stroke, "area_ratio": verdict_area_ratio, "orifice": verdict_orifice,
+            "input_pressure": verdict_input_pressure}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_curves(res, path):
+    """Torque and speed over time for each curve value (as the paper's time-curve figures)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
+    factor = _display_factor(res)
+    for value, result in sorted(res.curves.items()):
+        label = f"{res.study.title.split()[-1]} = {value / factor:g} {res.study.unit}".strip()
+        axes[0].plot(result.t, result["output_torque"], lw=0.8, label=label)
+        axes[1].plot(result.t, result.display("motor_speed")[0], lw=0.8, label=label)
+    axes[0].set_ylabel("output torque [N m]")
+    axes[1].set_ylabel("motor speed [r/min]")
+    axes[1].set_xlabel("time [s]")
+    axes[1].set_xlim(0, min(30.0, max(r.t[-1] for r in res.curves.values())))
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="lower right")
+    fig.suptitle(f"{res.study.title}: torque and speed ({res.study.figures_curves} of the paper)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plot_trends(res, path):
+    """Averages and variances of torque and speed against the study parameter, fine grid as a line
+    and the paper's values as markers (as the paper's trend figures)."""
+    plt = _pyplot()
+    ok = _ok(res)
+    factor = _display_factor(res)
+    x = ok[res.parameter_column()].to_numpy(float) / factor
+    xp = np.array(res.paper_values) / factor
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    panels = [(MEAN["torque"], "mean torque [N m]"), (MEAN["speed"], "mean speed [r/min]"),
+              (VAR["torque"], "torque variance [(N m)^2]"), (VAR["speed"], "speed variance [(r/min)^2]")]
+    for ax, (column, label) in zip(axes.flat, panels):
+        ax.plot(x, ok[column], "-", color="tab:blue", lw=1, label="fine grid")
+        ax.plot(xp, _at(res, column, res.paper_values), "o", color="tab:red", label="paper's values")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel(f"{res.study.title} [{res.study.unit or '-'}]")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"{res.study.title}: averages and variances ({res.study.figures_trends} of the paper)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def write_study_files(res, folder: Path) -> dict[str, Path]:
+    """table.csv, table.parquet, curves.png and trends.png of one study into ``folder``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    files = {"csv": folder / "table.csv", "parquet": folder / "table.parquet"}
+    res.table.to_csv(files["csv"], index=False)
+    res.table.to_parquet(files["parquet"], index=False)
+    if res.curves:
+        files["curves"] = folder / "curves.png"
+        plot_curves(res, files["curves"])
+    if len(_ok(res)) >= 2:
+        files["trends"] = folder / "trends.png"
+        plot_trends(res, files["trends"])
+    return files
+
+
+def _summary_table(res) -> list[str]:
+    factor = _display_factor(res)
+    head = (f"| {res.study.title} [{res.study.unit or '-'}] | mean torque [N m] | torque variance | mean speed "
+            f"[r/min] | speed variance | mean flow [L/min] | cycle [s] | sharp points/cycle | efficiency | status |")
+    lines = [head, "|" + "---|" * 10]
+    for _, row in res.table.iterrows():
+        v = row[res.parameter_column()] / factor
+        mark = " (paper)" if any(np.isclose(row[res.parameter_column()], res.paper_values)) else ""
+        cells = [row.get(c, math.nan) for c in (MEAN["torque"], VAR["torque"], MEAN["speed"], VAR["speed"],
+                                                MEAN["flow"], PERIOD, SHARP, EFFICIENCY)]
+        lines.append(f"| {v:g}{mark} | " + " | ".join(f"{c:.4g}" for c in cells) + f" | {row['status']} |")
+    return lines
+
+
+def write_report(results: dict, verdicts: list[Verdict], folder: Path, files: dict) -> tuple[Path, Path]:
+    """report.md (figures as files) and report.html (figures embedded) into ``folder``."""
+    from alpc import __version__
+
+    md = ["# alpc: the paper's parameter studies", "",
+          f"alpc {__version__}; parameter set `paper` (accumulator and relief off, MODEL.md 3.13); every run "
+          "simulated for the same duration, statistics over the complete cycles after the first. Nothing was "
+          "tuned per study.", "", "## The paper's conclusions", ""]
+    md += ["| claim | verdict |", "|---|---|"] + [f"| {v.claim} | **{v.status}** |" for v in verdicts] + [""]
+    for v in verdicts:
+        md += [f"### {v.claim}", "", f"**{v.status}.** {v.evidence}", ""]
+    for key, res in results.items():
+        md += [f"## Study: {res.study.title}", ""] + _summary_table(res) + [""]
+        for kind in ("curves", "trends"):
+            if kind in files[key]:
+                md.append(f"![{key} {kind}]({files[key][kind].relative_to(folder).as_posix()})")
+        md.append("")
+    md_path = folder / "report.md"
+    md_path.write_text("\n".join(md) + "\n", encoding="utf-8")
+    html_path = folder / "report.html"
+    html_path.write_text(_markdown_to_html(md, folder), encoding="utf-8")
+    return md_path, html_path
+
+
+def _markdown_to_html(lines: list[str], folder: Path) -> str:
+    """A small converter for the report's own Markdown (headings, tables, images, paragraphs);
+    images are embedded as base64 so the page is self-contained."""
+    body, table = [], []
+
+    def flush_table():
+        if table:
+            rows = [r.strip("|").split("|") for r in table if not set(r) <= set("|-")]
+            body.append("<table>" + "".join(
+                "<tr>" + "".join(f"<{'th' if i == 0 else 'td'}>{_inline(c.strip())}</{'th' if i == 0 else 'td'}>"
+                                 for c in r) + "</tr>" for i, r in enumerate(rows)) + "</table>")
+            table.clear()
+
+    for line in lines:
+        if line.startswith("|"):
+            table.append(line)
+            continue
+        flush_table()
+        if line.startswith("#"):
+            level = len(line) - len(line.lstrip("#"))
+            body.append(f"<h{level}>{_inline(line[level:].strip())}</h{level}>")
+        elif line.startswith("!["):
+            src = line[line.index("(") + 1:-1]
+            data = base64.b64encode((folder / src).read_bytes()).decode("ascii")
+            body.append(f'<p><img alt="{html.escape(src)}" src="data:image/png;base64,{data}" style="max-width:100%"></p>')
+        elif line.strip():
+            body.append(f"<p>{_inline(line)}</p>")
+    flush_table()
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;line-height:1.4}"
+             "table{border-collapse:collapse;font-size:0.85em}td,th{border:1px solid #ccc;padding:3px 6px}")
+    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>alpc studies</title><style>{style}</style>"
+            f"</head><body>{''.join(body)}</body></html>\n")
+
+
+def _inline(text: str) -> str:
+    out = html.escape(text)
+    while "**" in out:
+        out = out.replace("**", "<b>", 1).replace("**", "</b>", 1)
+    while out.count("`") >= 2:
+        out = out.replace("`", "<code>", 1).replace("`", "</code>", 1)
+    return out

@@ -1,0 +1,303 @@
+"""Sweep specifications: a TOML file -> a base parameter set, a scenario and a list of designs.
+
+A design is a dict {parameter name: SI value}. Three methods make them (docs/sweeps.md):
+``grid`` (full factorial of per-parameter ranges or value lists, first parameter slowest),
+``lhs`` (a seeded Latin hypercube, scipy.stats.qmc.LatinHypercube, over [min, max) ranges) and
+``list`` (value lists of equal length, zipped). Everything is checked here, before any run:
+unknown names and keys (with suggestions), units, allowed ranges, empty grids, bad TOML.
+"""
+from __future__ import annotations
+
+import difflib
+import itertools
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from alpc.errors import ParameterError, ScenarioError
+from alpc.parameters import SPECS_BY_NAME, ParameterSet, load_parameter_set
+from alpc.parameters.parameter_set import _suggest
+from alpc.simulation import Scenario
+
+try:  # Python 3.11+
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+METHODS = ("grid", "lhs", "list")
+MAX_DESIGNS = 1_000_000
+_TABLES = ("sweep", "parameters", "scenario")
+_SWEEP_KEYS = ("method", "base", "samples", "seed")
+_RANGE_KEYS = ("min", "max", "points", "values", "scale")
+_SCENARIO_KEYS = ("duration", "output_step", "rtol", "atol", "max_steps")
+DEFAULT_SEED = 1
+
+
+@dataclass(frozen=True)
+class ParameterRange:
+    """How one parameter is swept: ``low``/``high`` [SI] with ``points`` (grid) or none (lhs), or
+    explicit ``values`` [SI]; ``scale`` "linear" or "log" spacing/sampling."""
+
+    name: str
+    low: float | None = None
+    high: float | None = None
+    points: int | None = None
+    values: tuple | None = None
+    scale: str = "linear"
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A parsed sweep: where it came from, the method, the base set, the ranges, the scenario and
+    the designs ({name: SI value}, in run order)."""
+
+    origin: str
+    method: str
+    base: ParameterSet
+    parameters: tuple[ParameterRange, ...]
+    scenario: Scenario
+    designs: tuple[dict[str, Any], ...]
+    samples: int | None = None
+    seed: int | None = None
+
+
+def _bad_key(key: str, allowed, where: str) -> ScenarioError:
+    close = difflib.get_close_matches(key, list(allowed), n=2, cutoff=0.6)
+    hint = f"; did you mean {', '.join(close)}?" if close else f"; expected {', '.join(allowed)}"
+    return ScenarioError(f"unknown key {key!r} in {where}{hint}")
+
+
+def _integer(value, what: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ScenarioError(f"{what} = {value!r} must be an integer >= {minimum}")
+    return value
+
+
+def _si_value(base: ParameterSet, name: str, raw, origin: str):
+    """One spec value -> its SI value, through the parameter set's own conversion and validation
+    (units required and checked, allowed range, consistency with the base set)."""
+    return base.with_values({name: raw}, origin=origin, numbers_are_si=False)[name]
+
+
+def _flatten(table: dict, origin: str, prefix: str = "") -> dict[str, dict]:
+    """``[parameters]`` entries by dotted name; nested tables ("converter.stroke" written unquoted)
+    are walked until a table holding range keys."""
+    flat = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and value and not set(value) & set(_RANGE_KEYS) \
+                and all(isinstance(v, dict) for v in value.values()):
+            flat.update(_flatten(value, origin, prefix=f"{name}."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def parse_range(base: ParameterSet, name: str, entry, origin: str, method: str) -> ParameterRange:
+    """Check and convert one ``[parameters]`` entry for ``method``."""
+    where = f"{origin} [parameters] {name}"
+    if name not in SPECS_BY_NAME:
+        raise ParameterError(f"unknown parameter {name!r} (from {origin} [parameters]){_suggest(name)}")
+    example = '{ min = "500 mm", max = "1500 mm", points = 5 } or { values = ["700 mm", "900 mm"] }'
+    if not isinstance(entry, dict):
+        raise ScenarioError(f"{where} = {entry!r} must be a table such as {example}")
+    for key in entry:
+        if key not in _RANGE_KEYS:
+            raise _bad_key(key, _RANGE_KEYS, where)
+    spec = SPECS_BY_NAME[name]
+    scale = entry.get("scale", "linear")
+    if scale not in ("linear", "log"):
+        raise ScenarioError(f"{where}: scale = {scale!r} must be \"linear\" or \"log\"")
+    if "values" in entry:
+        if set(entry) - {"values"}:
+            raise ScenarioError(f"{where}: give either values or min/max, not both")
+        raw = entry["values"]
+        if not isinstance(raw, list):
+            raise ScenarioError(f"{where}: values = {raw!r} must be a list such as [\"700 mm\", \"900 mm\"]")
+        if not raw:
+            raise ScenarioError(f"empty grid: {where} has values = []")
+        if method == "lhs":
+            raise ScenarioError(f"{where}: a Latin hypercube needs {{ min = ..., max = ... }}, not values")
+        values = tuple(_si_value(base, name, v, f"{where} values[{i}]") for i, v in enumerate(raw))
+        return ParameterRange(name, values=values)
+    if method == "list":
+        raise ScenarioError(f"{where}: method = \"list\" needs {{ values = [...] }} for every parameter")
+    missing = [k for k in ("min", "max") if k not in entry]
+    if missing:
+        raise ScenarioError(f"{where} lacks {' and '.join(missing)}; write it as {example}")
+    if spec.kind not in ("float", "float_or_auto"):
+        raise ScenarioError(f"{where}: {name} is a {spec.kind} parameter; list its values = [...]")
+    low = _si_value(base, name, entry["min"], f"{where} min")
+    high = _si_value(base, name, entry["max"], f"{where} max")
+    if isinstance(low, str) or isinstance(high, str):
+        raise ScenarioError(f"{where}: min and max must be quantities, not \"auto\"")
+    if not low < high:
+        raise ScenarioError(f"{where}: min = {entry['min']!r} must be less than max = {entry['max']!r}")
+    if scale == "log" and low <= 0.0:
+        raise ScenarioError(f"{where}: scale = \"log\" needs min > 0")
+    points = None
+    if method == "grid":
+        if "points" not in entry:
+            raise ScenarioError(f"{where} lacks points; a grid range is {{ min = ..., max = ..., points = N }}")
+        points = entry["points"]
+        if isinstance(points, int) and not isinstance(points, bool) and points <= 0:
+            raise ScenarioError(f"empty grid: {where} has points = {points}")
+        points = _integer(points, f"{where} points", 2)
+    elif "points" in entry:
+        raise ScenarioError(f"{where}: points is for method = \"grid\"; a Latin hypercube takes the count "
+                            f"from [sweep] samples")
+    return ParameterRange(name, low=low, high=high, points=points, scale=scale)
+
+
+def range_values(r: ParameterRange) -> tuple:
+    """The grid values of one range [SI]: its value list, or ``points`` evenly spaced (linear or
+    logarithmic) from low to high inclusive."""
+    if r.values is not None:
+        return r.values
+    spaced = np.geomspace if r.scale == "log" else np.linspace
+    values = spaced(r.low, r.high, r.points)
+    values[0], values[-1] = r.low, r.high  # exact end points
+    return tuple(float(v) for v in values)
+
+
+def grid_designs(ranges) -> list[dict[str, Any]]:
+    """Full factorial over the ranges, the first range varying slowest."""
+    ranges = list(ranges)
+    count = math.prod(len(range_values(r)) for r in ranges)
+    if count > MAX_DESIGNS:
+        raise ScenarioError(f"the grid has {count} designs, more than {MAX_DESIGNS}; use method = \"lhs\"")
+    names = [r.name for r in ranges]
+    return [dict(zip(names, combo)) for combo in itertools.product(*(range_values(r) for r in ranges))]
+
+
+def list_designs(ranges) -> list[dict[str, Any]]:
+    """Designs from value lists of equal length, zipped: design k takes the k-th value of each."""
+    ranges = list(ranges)
+    lengths = {r.name: len(r.values) for r in ranges}
+    if len(set(lengths.values())) > 1:
+        shown = ", ".join(f"{n}: {k}" for n, k in lengths.items())
+        raise ScenarioError(f"method = \"list\" needs value lists of one length; got {shown}")
+    return [dict(zip(lengths, combo)) for combo in zip(*(r.values for r in ranges))]
+
+
+def lhs_designs(ranges, samples: int, seed: int = DEFAULT_SEED) -> list[dict[str, Any]]:
+    """``samples`` designs of a Latin hypercube (scipy.stats.qmc.LatinHypercube, scrambled, seeded
+    with ``seed``): on each parameter, exactly one design falls in each of ``samples`` equal strata
+    of [low, high) (of log(low)..log(high) for scale = "log")."""
+    from scipy.stats import qmc
+
+    ranges = list(ranges)
+    samples = _integer(samples, "[sweep] samples", 1)
+    if samples > MAX_DESIGNS:
+        raise ScenarioError(f"[sweep] samples = {samples} is more than {MAX_DESIGNS}")
+    unit = qmc.LatinHypercube(d=len(ranges), rng=np.random.default_rng(seed)).random(samples)
+    designs = [{} for _ in range(samples)]
+    for j, r in enumerate(ranges):
+        u = unit[:, j]
+        column = r.low * (r.high / r.low) ** u if r.scale == "log" else r.low + u * (r.high - r.low)
+        for design, value in zip(designs, column):
+            design[r.name] = float(min(max(value, r.low), r.high))
+    return designs
+
+
+def _seconds(raw, where: str) -> float:
+    from alpc.parameters.units import registry
+
+    if isinstance(raw, (int, float)) and not isinstance(raw, bool):
+        return float(raw)
+    try:
+        quantity = registry().Quantity(str(raw).strip())
+        return float(quantity.to("s").magnitude)
+    except Exception:
+        raise ScenarioError(f"{where} = {raw!r} must be a time such as \"30 s\"") from None
+
+
+def parse_scenario(table, origin: str, duration: float | None = None) -> Scenario:
+    """``[scenario]`` (duration, output_step as times; rtol, atol, max_steps) -> Scenario;
+    ``duration`` [s], when given, overrides the file's (the ``--duration`` option)."""
+    if not isinstance(table, dict):
+        raise ScenarioError(f"[scenario] in {origin} must be a table")
+    fields = {}
+    for key, raw in table.items():
+        where = f"{origin} [scenario] {key}"
+        if key not in _SCENARIO_KEYS:
+            raise _bad_key(key, _SCENARIO_KEYS, f"{origin} [scenario]")
+        if key in ("duration", "output_step"):
+            fields[key] = _seconds(raw, where)
+        elif key == "max_steps":
+            fields[key] = _integer(raw, where, 1)
+        elif isinstance(raw, (int, float)) and not isinstance(raw, bool):
+            fields[key] = float(raw)
+        else:
+            raise ScenarioError(f"{where} = {raw!r} must be a number")
+    if duration is not None:
+        fields["duration"] = duration
+    return Scenario(**fields)
+
+
+def _load_base(ref, origin: str, folder: Path) -> ParameterSet:
+    if not isinstance(ref, str) or not ref.strip():
+        raise ScenarioError(f"{origin} [sweep] base = {ref!r} must be a parameter set name or a .toml file")
+    beside = folder / ref
+    return load_parameter_set(str(beside) if ref.endswith(".toml") and beside.exists() else ref)
+
+
+def parse_sweep_spec(data: dict, origin: str = "sweep spec", folder: Path | str = ".",
+                     duration: float | None = None) -> SweepSpec:
+    """A sweep spec already read from TOML -> :class:`SweepSpec`; ``folder`` resolves a relative
+    base file; ``duration`` [s] overrides ``[scenario] duration``."""
+    for key in data:
+        if key not in _TABLES:
+            raise _bad_key(key, _TABLES, f"{origin} (top level)")
+    sweep = data.get("sweep")
+    if not isinstance(sweep, dict):
+        raise ScenarioError(f"{origin} has no [sweep] table; it needs at least method = \"grid\", \"lhs\" or \"list\"")
+    for key in sweep:
+        if key not in _SWEEP_KEYS:
+            raise _bad_key(key, _SWEEP_KEYS, f"{origin} [sweep]")
+    method = sweep.get("method")
+    if method not in METHODS:
+        raise ScenarioError(f"{origin} [sweep] method = {method!r} must be one of {', '.join(METHODS)}")
+    if method != "lhs":
+        for key in ("samples", "seed"):
+            if key in sweep:
+                raise ScenarioError(f"{origin} [sweep] {key} is for method = \"lhs\", not {method!r}")
+    base = _load_base(sweep.get("base", "paper"), origin, Path(folder))
+    scenario = parse_scenario(data.get("scenario", {}), origin, duration)
+    table = data.get("parameters")
+    if not isinstance(table, dict) or not table:
+        raise ScenarioError(f"empty grid: {origin} has no [parameters] to sweep")
+    ranges = tuple(parse_range(base, name, entry, origin, method)
+                   for name, entry in _flatten(table, origin).items())
+    samples = seed = None
+    if method == "grid":
+        designs = grid_designs(ranges)
+    elif method == "list":
+        designs = list_designs(ranges)
+    else:
+        if "samples" not in sweep:
+            raise ScenarioError(f"{origin} [sweep] needs samples = N for method = \"lhs\"")
+        samples = _integer(sweep["samples"], f"{origin} [sweep] samples", 1)
+        seed = _integer(sweep.get("seed", DEFAULT_SEED), f"{origin} [sweep] seed", 0)
+        designs = lhs_designs(ranges, samples, seed)
+    return SweepSpec(origin=origin, method=method, base=base, parameters=ranges, scenario=scenario,
+                     designs=tuple(designs), samples=samples, seed=seed)
+
+
+def read_sweep_spec(path, duration: float | None = None) -> SweepSpec:
+    """Read and check a sweep spec file (docs/sweeps.md); ``duration`` [s] overrides its scenario's."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"sweep spec {path} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"sweep spec {path} cannot be read: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"sweep spec {path} is not valid TOML: {exc}") from None
+    return parse_sweep_spec(data, origin=str(path), folder=path.parent, duration=duration)
