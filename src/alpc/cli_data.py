@@ -1,0 +1,195 @@
+"""``alpc validate`` and ``alpc calibrate``: measured data against the model.
+
+Every input (options, parameter set, data file, free parameters and bounds) is checked before the
+first simulation runs; a problem is an AlpcError, which the CLI prints as one line with exit code 2.
+"""
+from __future__ import annotations
+
+from alpc.errors import DataError, ParameterError
+
+
+def _time(text, option):
+    from alpc.cli import _time_value
+
+    return _time_value(text, option)
+
+
+def _pairs(items, option):
+    out = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise ParameterError(f"{option} {item!r} must look like NAME=VALUE")
+        out[name.strip()] = value.strip()
+    return out
+
+
+def _signal(name, option):
+    from alpc.measurements import MEASURABLE, signal_for_name
+
+    signal = signal_for_name(name)
+    if signal is None:
+        raise DataError(f"{option}: {name!r} is not a signal (use flow, speed, pressure, torque, position or one "
+                        f"of {', '.join(sorted(MEASURABLE))})")
+    return signal
+
+
+def _sensor(args):
+    from alpc.measurements import unit_converter
+    from alpc.validation import SensorModel
+
+    noise = {}
+    for name, text in _pairs(args.noise, "--noise").items():
+        signal = _signal(name, "--noise")
+        from alpc.parameters.units import registry
+
+        try:
+            quantity = registry().Quantity(text)
+            number, unit = float(quantity.magnitude), f"{quantity.units:~}"
+        except Exception:
+            raise DataError(f"--noise {name}={text!r} must be a standard deviation with a unit, e.g. 0.2L/min") from None
+        if not unit:
+            raise DataError(f"--noise {name}={text!r} has no unit; e.g. 0.2L/min, 20r/min, 5kPa")
+        convert = unit_converter(unit, signal, f"--noise {name}")
+        noise[signal] = float(convert([number])[0] - convert([0.0])[0])
+    pulses = args.encoder_pulses
+    if pulses is not None:
+        try:
+            pulses = int(pulses)
+        except ValueError:
+            raise DataError(f"--encoder-pulses {args.encoder_pulses!r} must be a whole number per revolution") from None
+    return SensorModel(encoder_pulses=pulses,
+                       encoder_gate=_time(args.encoder_gate, "--encoder-gate") if args.encoder_gate else None,
+                       flow_time_constant=_time(args.flow_lag, "--flow-lag") if args.flow_lag else 0.0,
+                       pressure_time_constant=_time(args.pressure_lag, "--pressure-lag") if args.pressure_lag else 0.0,
+                       noise=noise, seed=args.seed)
+
+
+def _inputs(args):
+    """Parameter set, sensor model, measurement and signal list, all checked."""
+    from alpc.cli import _load
+    from alpc.measurements import read_measurements
+
+    sensor = _sensor(args)
+    pset = _load(args)
+    measurement = read_measurements(args.data, mapping=args.mapping, ambient_pressure=pset["ambient.pressure"])
+    names = None
+    if args.signals:
+        names = [_signal(n.strip(), "--signals") for n in args.signals.split(",") if n.strip()]
+        missing = [n for n in names if n not in measurement.signals]
+        if missing:
+            raise DataError(f"{args.data} has no column for {', '.join(missing)} (--signals)")
+    for name in sensor.noise:
+        if name not in measurement.signals:
+            raise DataError(f"--noise {name}: {args.data} has no such signal")
+    offset = _time(args.offset, "--offset") if args.offset is not None else None
+    max_offset = _time(args.max_offset, "--max-offset")
+    if not max_offset > 0:
+        raise DataError(f"--max-offset {args.max_offset!r} must be > 0")
+    return pset, sensor, measurement, names, offset, max_offset
+
+
+def _cmd_validate(args) -> int:
+    from alpc.io.outputs import staged_output
+    from alpc.validation import validate, write_comparison
+
+    pset, sensor, measurement, names, offset, max_offset = _inputs(args)
+    comparison = validate(measurement, pset, sensor, align=args.align, offset=offset, max_offset=max_offset, names=names)
+    with staged_output(args.out) as stage:
+        write_comparison(comparison, stage, figures=not args.no_plot)
+    print(f"alpc validate: {measurement.describe()}")
+    print(f"  parameter set '{pset.name}'; time offset {comparison.alignment.offset:.4f} s "
+          f"({comparison.alignment.method}); sensors: {sensor.describe()}")
+    print(f"  {'signal':18s} {'unit':12s} {'RMSE':>10s} {'NRMSE':>8s} {'R2':>8s} {'mean error':>11s}")
+    for row in comparison.metrics_table():
+        print(f"  {row['signal']:18s} {row['unit']:12s} {row['rmse']:10.4g} {row['nrmse']:8.4f} {row['r2']:8.4f} "
+              f"{row['mean_error']:11.4g}")
+    for note in comparison.notes:
+        print(f"  note: {note}")
+    print(f"  wrote {args.out}/report.md, report.html, metrics.json, aligned.csv"
+          + ("" if args.no_plot else ", figure_*.png"))
+    return 0
+
+
+def _cmd_calibrate(args) -> int:
+    from alpc.calibration import calibrate, resolve_free_parameters, write_calibration
+    from alpc.io.outputs import staged_output
+
+    pset, sensor, measurement, names, offset, max_offset = _inputs(args)
+    free = resolve_free_parameters(pset, args.free.split(","), _pairs(args.bounds, "--bounds"),
+                                   _pairs(args.start, "--start"), sensor)
+    weights = {}
+    for name, text in _pairs(args.weights, "--weights").items():
+        try:
+            weights[_signal(name, "--weights")] = float(text)
+        except ValueError:
+            raise DataError(f"--weights {name}={text!r} must be a number") from None
+    if any(not w >= 0 for w in weights.values()):
+        raise DataError("--weights must be >= 0")
+    smoothing = _time(args.smoothing, "--smoothing")
+    if not args.max_evaluations >= 1 or not args.stages >= 1:
+        raise DataError("--max-evaluations and --stages must be >= 1")
+    print(f"alpc calibrate: {measurement.describe()}")
+    print("  free: " + "; ".join(f"{f.name} from {f.show(f.start)} in [{f.show(f.low, 4)}, {f.show(f.high, 4)}]"
+                                 for f in free))
+    cal = calibrate(measurement, pset, free, sensor, names=names, weights=weights, normalise=args.normalise,
+                    offset=offset, max_offset=max_offset, max_evaluations=args.max_evaluations, smoothing=smoothing,
+                    stages=args.stages)
+    with staged_output(args.out) as stage:
+        write_calibration(cal, stage, figures=not args.no_plot)
+    st = cal.statistics
+    print(f"  {st['message']} ({st['simulations']} simulations); cost {st['cost_start']:.4g} -> {st['cost_final']:.4g}")
+    for f in cal.free:
+        est, se = cal.estimates[f.name], cal.standard_errors[f.name]
+        print(f"  {f.name} = {f.show(est)} +- {f.show(se, 3)} (start {f.show(f.start)})")
+    if cal.offset_fitted:
+        print(f"  time offset = {cal.offset:.5f} +- {cal.standard_errors['time_offset']:.2g} s")
+    for name in cal.signals:
+        b, a = cal.before.signals[name].metrics, cal.after.signals[name].metrics
+        print(f"  {name}: NRMSE {b['nrmse']:.4f} -> {a['nrmse']:.4f}, R2 {b['r2']:.4f} -> {a['r2']:.4f}")
+    for warning in cal.warnings:
+        print(f"  WARNING: {warning}")
+    print(f"  wrote {args.out}/calibrated.toml, calibration.md, calibration.html, calibration.json")
+    return 0
+
+
+def _common(p, out_default):
+    p.add_argument("--data", required=True, help="measured CSV: a time column and signals, units in the headers")
+    p.add_argument("--mapping", help="TOML/JSON file mapping other column names to alpc signals")
+    p.add_argument("--params", default="paper-experiment", help="built-in set or TOML file (default: paper-experiment)")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a parameter, with units (repeatable)")
+    p.add_argument("--signals", help="comma-separated signals to compare (default: every signal in the file)")
+    p.add_argument("--align", choices=("xcorr", "reversals", "none"), default="xcorr",
+                   help="time alignment: cross-correlation (default), stroke reversals, or none")
+    p.add_argument("--offset", help="fix the time offset (measured - simulated), e.g. 0.25s")
+    p.add_argument("--max-offset", default="2s", help="search range of the offset around the record start (2s)")
+    p.add_argument("--encoder-pulses", help="speed from an encoder with this many pulses per revolution")
+    p.add_argument("--encoder-gate", help="encoder counting time (default: the sampling step), e.g. 10ms")
+    p.add_argument("--flow-lag", help="first-order time constant of the flow sensor, e.g. 50ms")
+    p.add_argument("--pressure-lag", help="first-order time constant of the pressure/torque sensors, e.g. 5ms")
+    p.add_argument("--noise", action="append", metavar="SIGNAL=STD",
+                   help="add sensor noise to the simulated signal (validate only), e.g. flow=0.2L/min")
+    p.add_argument("--seed", type=int, default=0, help="seed of the noise and encoder phase (default 0)")
+    p.add_argument("--out", default=out_default, help=f"output folder (default {out_default})")
+    p.add_argument("--no-plot", action="store_true", help="skip the figures")
+
+
+def register(subparsers) -> None:
+    val = subparsers.add_parser("validate", help="compare measured data with a simulation: metrics, figures, report")
+    _common(val, "alpc-validation")
+    val.set_defaults(func=_cmd_validate)
+    cal = subparsers.add_parser("calibrate", help="fit parameters to measured data by weighted least squares")
+    _common(cal, "alpc-calibration")
+    cal.add_argument("--free", required=True, help="comma-separated parameters to fit, e.g. load.damping,friction.coulomb")
+    cal.add_argument("--bounds", action="append", metavar="NAME=LOW:HIGH",
+                     help="bounds with units, e.g. friction.coulomb=50:200N (default start/3..3*start within the "
+                          "allowed range)")
+    cal.add_argument("--start", action="append", metavar="NAME=VALUE", help="start value with units (default: the set's)")
+    cal.add_argument("--weights", action="append", metavar="SIGNAL=W", help="relative weight of a signal (default 1)")
+    cal.add_argument("--normalise", choices=("std", "range"), default="std",
+                     help="scale of each signal's residuals: its measured std (default) or range")
+    cal.add_argument("--smoothing", default="20ms", help="Gaussian smoothing of both signals in the fit (20ms; 0 off)")
+    cal.add_argument("--max-evaluations", type=int, default=100, help="maximum fit iterations per stage (default 100)")
+    cal.add_argument("--stages", type=int, default=2,
+                     help="fit the first quarter of the record, then all of it (2, default); 1: all at once")
+    cal.set_defaults(func=_cmd_calibrate)
