@@ -31,6 +31,7 @@ from alpc import __version__
 from alpc import simulation as _simulation
 from alpc import validation
 from alpc.errors import DataError, ParameterError
+from alpc.io.report import figure_png, write_report
 from alpc.parameters import SPECS_BY_NAME, ParameterSet
 from alpc.parameters.units import from_si, to_si
 
@@ -474,7 +475,7 @@ def _calibrated_set(base, fitted, measurement, free, estimates, errors, names, a
 
 
 def calibration_blocks(cal: Calibration, figures: bool = True) -> list:
-    """The calibration report as blocks for :func:`alpc.validation.render_markdown`/`render_html`."""
+    """The calibration report as blocks for :mod:`alpc.io.report`."""
     m = cal.after.measurement
     st = cal.statistics
     blocks = [("h1", f"Calibration of {cal.parameters.source.get('calibrated_from')} to {m.path}"),
@@ -519,7 +520,7 @@ def calibration_blocks(cal: Calibration, figures: bool = True) -> list:
                                                            "start": b.simulated}, name, a.unit,
                                           title=f"{name}: measured, calibrated and start values")
             blocks.append(("img", f"figure_{name}.png", f"{name}: before and after calibration",
-                           validation._png(fig)))
+                           figure_png(fig)))
     return blocks
 
 
@@ -546,6 +547,6 @@ def write_calibration(cal: Calibration, folder, figures: bool = True) -> list:
 
     folder = Path(folder)
     (folder / "calibrated.toml").write_text(cal.parameters.to_toml(), encoding="utf-8")
-    written = validation.write_report(calibration_blocks(cal, figures), folder, "calibration", "alpc calibration")
+    written = write_report(calibration_blocks(cal, figures), folder, "calibration", "alpc calibration")
     write_json(folder / "calibration.json", calibration_record(cal))
     return [folder / "calibrated.toml", folder / "calibration.json"] + written

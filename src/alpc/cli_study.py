@@ -26,7 +26,8 @@ def _cmd_study(args) -> int:
     from alpc.errors import ScenarioError
     from alpc.io.outputs import staged_output, write_json
     from alpc.studies import STUDIES, STUDY_DURATION, parse_values, run_study
-    from alpc.study_report import VERDICTS, verdict_waveform, write_report, write_study_files
+    from alpc.io.report import write_report
+    from alpc.study_report import VERDICTS, report_blocks, verdict_waveform, write_study_tables
 
     duration = _time_value(args.duration, "--duration") if args.duration else STUDY_DURATION
     if args.which == "paper" and args.values:
@@ -39,13 +40,14 @@ def _cmd_study(args) -> int:
                                  workers=args.workers, scheduler=args.scheduler, dask_local=args.dask_local,
                                  progress=not args.quiet)
     with staged_output(args.out) as stage:
-        files = {key: write_study_files(res, stage / f"study_{key}") for key, res in results.items()}
+        for key, res in results.items():
+            write_study_tables(res, stage / f"study_{key}")
         verdicts = []
         if args.which == "paper":
             verdicts = [VERDICTS[k](results[k]) for k in keys]
             base_curve = results["stroke"].curves.get(0.9) or next(iter(results["stroke"].curves.values()))
             verdicts.append(verdict_waveform(base_curve))
-        write_report(results, verdicts, stage, files)
+        write_report(report_blocks(results, verdicts), stage, "report", "alpc: the paper's parameter studies")
         write_json(stage / "verdicts.json", [v.__dict__ for v in verdicts])
     for v in verdicts:
         print(f"{v.status:>18}: {v.claim}")

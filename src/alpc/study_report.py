@@ -4,8 +4,6 @@ next to it, on the paper's three values and on the finer grid, and says why wher
 """
 from __future__ import annotations
 
-import base64
-import html
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -196,7 +194,7 @@ def _pyplot():
     return plt
 
 
-def plot_curves(res, path):
+def plot_curves(res):
     """Torque and speed over time for each curve value (as the paper's time-curve figures)."""
     plt = _pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
@@ -214,11 +212,10 @@ def plot_curves(res, path):
         ax.legend(fontsize=8, loc="lower right")
     fig.suptitle(f"{res.study.title}: torque and speed ({res.study.figures_curves} of the paper)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    return fig
 
 
-def plot_trends(res, path):
+def plot_trends(res):
     """Averages and variances of torque and speed against the study parameter, fine grid as a line
     and the paper's values as markers (as the paper's trend figures)."""
     plt = _pyplot()
@@ -239,101 +236,51 @@ def plot_trends(res, path):
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(f"{res.study.title}: averages and variances ({res.study.figures_trends} of the paper)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    return fig
 
 
-def write_study_files(res, folder: Path) -> dict[str, Path]:
-    """table.csv, table.parquet, curves.png and trends.png of one study into ``folder``."""
+def write_study_tables(res, folder: Path) -> None:
+    """table.csv and table.parquet of one study into ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
-    files = {"csv": folder / "table.csv", "parquet": folder / "table.parquet"}
-    res.table.to_csv(files["csv"], index=False)
-    res.table.to_parquet(files["parquet"], index=False)
-    if res.curves:
-        files["curves"] = folder / "curves.png"
-        plot_curves(res, files["curves"])
-    if len(_ok(res)) >= 2:
-        files["trends"] = folder / "trends.png"
-        plot_trends(res, files["trends"])
-    return files
+    res.table.to_csv(folder / "table.csv", index=False)
+    res.table.to_parquet(folder / "table.parquet", index=False)
 
 
-def _summary_table(res) -> list[str]:
+def _table_block(res):
     factor = _display_factor(res)
-    head = (f"| {res.study.title} [{res.study.unit or '-'}] | mean torque [N m] | torque variance | mean speed "
-            f"[r/min] | speed variance | mean flow [L/min] | cycle [s] | sharp points/cycle | efficiency | status |")
-    lines = [head, "|" + "---|" * 10]
+    headers = [f"{res.study.title} [{res.study.unit or '-'}]", "mean torque [N m]", "torque variance [(N m)^2]",
+               "mean speed [r/min]", "speed variance [(r/min)^2]", "mean flow [L/min]", "cycle [s]",
+               "sharp points/cycle", "efficiency [-]", "status"]
+    rows = []
     for _, row in res.table.iterrows():
-        v = row[res.parameter_column()] / factor
-        mark = " (paper)" if any(np.isclose(row[res.parameter_column()], res.paper_values)) else ""
-        cells = [row.get(c, math.nan) for c in (MEAN["torque"], VAR["torque"], MEAN["speed"], VAR["speed"],
-                                                MEAN["flow"], PERIOD, SHARP, EFFICIENCY)]
-        lines.append(f"| {v:g}{mark} | " + " | ".join(f"{c:.4g}" for c in cells) + f" | {row['status']} |")
-    return lines
+        x = row[res.parameter_column()]
+        mark = " (paper)" if np.any(np.isclose(x, res.paper_values)) else ""
+        rows.append([f"{x / factor:g}{mark}"] + [row.get(c, math.nan) for c in (
+            MEAN["torque"], VAR["torque"], MEAN["speed"], VAR["speed"], MEAN["flow"], PERIOD, SHARP, EFFICIENCY)]
+            + [row["status"]])
+    return ("table", headers, rows)
 
 
-def write_report(results: dict, verdicts: list[Verdict], folder: Path, files: dict) -> tuple[Path, Path]:
-    """report.md (figures as files) and report.html (figures embedded) into ``folder``."""
+def report_blocks(results: dict, verdicts: list[Verdict]) -> list:
+    """The studies' report as blocks (alpc.io.report): verdicts with their numbers, then per study
+    a table and its figures."""
     from alpc import __version__
+    from alpc.io.report import figure_png
 
-    md = ["# alpc: the paper's parameter studies", "",
-          f"alpc {__version__}; parameter set `paper` (accumulator and relief off, MODEL.md 3.13); every run "
-          "simulated for the same duration, statistics over the complete cycles after the first. Nothing was "
-          "tuned per study.", "", "## The paper's conclusions", ""]
-    md += ["| claim | verdict |", "|---|---|"] + [f"| {v.claim} | **{v.status}** |" for v in verdicts] + [""]
-    for v in verdicts:
-        md += [f"### {v.claim}", "", f"**{v.status}.** {v.evidence}", ""]
+    blocks = [("h1", "alpc: the paper's parameter studies"),
+              ("p", f"alpc {__version__}; parameter set 'paper' (accumulator and relief off, MODEL.md 3.13); every "
+                    "run simulated for the same duration, statistics over the complete cycles after the first. "
+                    "Nothing was tuned per study. Criteria: docs/studies.md.")]
+    if verdicts:
+        blocks += [("h2", "The paper's conclusions"), ("table", ["claim", "verdict"], [[v.claim, v.status] for v in verdicts])]
+        for v in verdicts:
+            blocks += [("h3", v.claim), ("p", f"Verdict: {v.status}. {v.evidence}")]
     for key, res in results.items():
-        md += [f"## Study: {res.study.title}", ""] + _summary_table(res) + [""]
-        for kind in ("curves", "trends"):
-            if kind in files[key]:
-                md.append(f"![{key} {kind}]({files[key][kind].relative_to(folder).as_posix()})")
-        md.append("")
-    md_path = folder / "report.md"
-    md_path.write_text("\n".join(md) + "\n", encoding="utf-8")
-    html_path = folder / "report.html"
-    html_path.write_text(_markdown_to_html(md, folder), encoding="utf-8")
-    return md_path, html_path
-
-
-def _markdown_to_html(lines: list[str], folder: Path) -> str:
-    """A small converter for the report's own Markdown (headings, tables, images, paragraphs);
-    images are embedded as base64 so the page is self-contained."""
-    body, table = [], []
-
-    def flush_table():
-        if table:
-            rows = [r.strip("|").split("|") for r in table if not set(r) <= set("|-")]
-            body.append("<table>" + "".join(
-                "<tr>" + "".join(f"<{'th' if i == 0 else 'td'}>{_inline(c.strip())}</{'th' if i == 0 else 'td'}>"
-                                 for c in r) + "</tr>" for i, r in enumerate(rows)) + "</table>")
-            table.clear()
-
-    for line in lines:
-        if line.startswith("|"):
-            table.append(line)
-            continue
-        flush_table()
-        if line.startswith("#"):
-            level = len(line) - len(line.lstrip("#"))
-            body.append(f"<h{level}>{_inline(line[level:].strip())}</h{level}>")
-        elif line.startswith("!["):
-            src = line[line.index("(") + 1:-1]
-            data = base64.b64encode((folder / src).read_bytes()).decode("ascii")
-            body.append(f'<p><img alt="{html.escape(src)}" src="data:image/png;base64,{data}" style="max-width:100%"></p>')
-        elif line.strip():
-            body.append(f"<p>{_inline(line)}</p>")
-    flush_table()
-    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;line-height:1.4}"
-             "table{border-collapse:collapse;font-size:0.85em}td,th{border:1px solid #ccc;padding:3px 6px}")
-    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>alpc studies</title><style>{style}</style>"
-            f"</head><body>{''.join(body)}</body></html>\n")
-
-
-def _inline(text: str) -> str:
-    out = html.escape(text)
-    while "**" in out:
-        out = out.replace("**", "<b>", 1).replace("**", "</b>", 1)
-    while out.count("`") >= 2:
-        out = out.replace("`", "<code>", 1).replace("`", "</code>", 1)
-    return out
+        blocks += [("h2", f"Study: {res.study.title}"), _table_block(res)]
+        if res.curves:
+            blocks.append(("img", f"study_{key}/curves.png", f"{res.study.title}: torque and speed over time "
+                                                            f"({res.study.figures_curves})", figure_png(plot_curves(res))))
+        if len(_ok(res)) >= 2:
+            blocks.append(("img", f"study_{key}/trends.png", f"{res.study.title}: averages and variances "
+                                                            f"({res.study.figures_trends})", figure_png(plot_trends(res))))
+    return blocks

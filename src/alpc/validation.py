@@ -12,11 +12,13 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
+
 from scipy.signal import find_peaks, lfilter
 
 from alpc import metrics
 from alpc import simulation as _simulation
 from alpc.errors import DataError
+from alpc.io.report import figure_png, write_report
 from alpc.results import display_unit
 
 FLOW_SIGNALS_UNIT = "m^3/s"
@@ -400,79 +402,8 @@ def plot_overlay(time, traces: Mapping[str, np.ndarray], name: str, unit: str, p
     return fig
 
 
-def _fmt(value, digits=4):
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "-"
-    if isinstance(value, (int, np.integer)):
-        return str(value)
-    if isinstance(value, (float, np.floating)):
-        return f"{value:.{digits}g}"
-    return str(value)
-
-
-def render_markdown(blocks) -> str:
-    """Report blocks -> Markdown. Blocks: ('h1'|'h2'|'p'|'warn', text), ('table', headers, rows),
-    ('img', file name, caption, png bytes)."""
-    out = []
-    for block in blocks:
-        kind = block[0]
-        if kind in ("h1", "h2"):
-            out.append(("# " if kind == "h1" else "## ") + block[1])
-        elif kind == "p":
-            out.append(block[1])
-        elif kind == "warn":
-            out.append(f"> **Warning:** {block[1]}")
-        elif kind == "table":
-            headers, rows = block[1], block[2]
-            out.append("| " + " | ".join(headers) + " |\n|" + "---|" * len(headers))
-            out[-1] += "".join("\n| " + " | ".join(_fmt(c) for c in row) + " |" for row in rows)
-        elif kind == "img":
-            out.append(f"![{block[2]}]({block[1]})")
-    return "\n\n".join(out) + "\n"
-
-
-def render_html(blocks, title: str) -> str:
-    """Report blocks -> one self-contained HTML page (figures embedded as base64 PNG)."""
-    import base64
-    from html import escape
-
-    body = []
-    for block in blocks:
-        kind = block[0]
-        if kind in ("h1", "h2"):
-            body.append(f"<{kind}>{escape(block[1])}</{kind}>")
-        elif kind == "p":
-            body.append(f"<p>{escape(block[1])}</p>")
-        elif kind == "warn":
-            body.append(f'<p class="warn"><b>Warning:</b> {escape(block[1])}</p>')
-        elif kind == "table":
-            head = "".join(f"<th>{escape(h)}</th>" for h in block[1])
-            rows = "".join("<tr>" + "".join(f"<td>{escape(_fmt(c))}</td>" for c in row) + "</tr>" for row in block[2])
-            body.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
-        elif kind == "img":
-            data = base64.b64encode(block[3]).decode("ascii")
-            body.append(f'<figure><img alt="{escape(block[2])}" src="data:image/png;base64,{data}">'
-                        f"<figcaption>{escape(block[2])}</figcaption></figure>")
-    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
-             "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
-             "text-align:right}th{background:#eee}img{max-width:100%}.warn{background:#fff3cd;padding:6px}")
-    return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{escape(title)}</title>"
-            f"<style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
-
-
-def _png(fig) -> bytes:
-    import io
-
-    from alpc.plotting import _pyplot
-
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=100)
-    _pyplot().close(fig)
-    return buffer.getvalue()
-
-
 def comparison_blocks(comparison: Comparison, figures: bool = True, heading: str = "Validation") -> list:
-    """The report of a :class:`Comparison` as blocks for :func:`render_markdown`/`render_html`."""
+    """The report of a :class:`Comparison` as blocks for :mod:`alpc.io.report`."""
     m, r = comparison.measurement, comparison.result
     blocks = [("h1", f"{heading}: {r.parameters.name} against {m.path}"),
               ("p", f"Data: {m.describe()}; sha256 {m.sha256}."),
@@ -494,7 +425,7 @@ def comparison_blocks(comparison: Comparison, figures: bool = True, heading: str
             fig = plot_overlay(comparison.time, {"measured": c.measured, "simulated": c.simulated}, name, c.unit,
                                title=f"{name}: measured and simulated" +
                                      (f" (cf. the paper's {FIGURE_OF[name]})" if name in FIGURE_OF else ""))
-            blocks.append(("img", f"figure_{name}.png", f"{name}: measured vs simulated", _png(fig)))
+            blocks.append(("img", f"figure_{name}.png", f"{name}: measured vs simulated", figure_png(fig)))
     return blocks
 
 
@@ -539,21 +470,6 @@ def comparison_record(comparison: Comparison) -> dict:
                                                                  "n_cycles", "cycle_windows")}
         out["signals"][name] = entry
     return out
-
-
-def write_report(blocks, folder, stem: str, title: str) -> list:
-    """Write ``stem``.md (figures as PNG files beside it) and a self-contained ``stem``.html."""
-    from pathlib import Path
-
-    folder = Path(folder)
-    written = []
-    for block in blocks:
-        if block[0] == "img":
-            (folder / block[1]).write_bytes(block[3])
-            written.append(folder / block[1])
-    (folder / f"{stem}.md").write_text(render_markdown(blocks), encoding="utf-8")
-    (folder / f"{stem}.html").write_text(render_html(blocks, title), encoding="utf-8")
-    return written + [folder / f"{stem}.md", folder / f"{stem}.html"]
 
 
 def write_comparison(comparison: Comparison, folder, figures: bool = True) -> list:

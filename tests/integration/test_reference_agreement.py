@@ -10,7 +10,6 @@ import pytest
 
 from alpc import metrics
 from alpc.reference import simulate_reference
-from alpc.simulation import simulate
 
 
 @pytest.mark.parametrize("name, duration", [("paper", 30.0), ("paper-experiment", 20.0)])

@@ -2,7 +2,6 @@
 study end to end against direct simulation."""
 import json
 
-import numpy as np
 import pandas as pd
 import pytest
 

@@ -13,7 +13,8 @@ from alpc.measurements import Measurement
 from alpc.results import Result
 from alpc.simulation import Scenario, simulate
 from alpc.validation import (SensorModel, SimulatedSensors, compare, detect_stroke_events, estimate_offset_events,
-                             estimate_offset_xcorr, first_order_lag, fit_metrics, render_html, render_markdown)
+                             estimate_offset_xcorr, first_order_lag, fit_metrics)
+from alpc.io.report import render_html, render_markdown
 
 EXACT = 1e-12
 
