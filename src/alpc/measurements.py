@@ -11,7 +11,6 @@ from __future__ import annotations
 import csv
 import difflib
 import hashlib
-import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,12 +19,8 @@ from typing import Any
 import numpy as np
 
 from alpc.errors import DataError
+from alpc.io.files import read_config
 from alpc.model import layout
-
-try:  # Python 3.11+
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 MIN_SAMPLES = 20
 STANDARD_ATMOSPHERE = 101_325.0  # [Pa]
@@ -191,17 +186,7 @@ def read_mapping(path) -> dict[str, Any]:
         motor_speed = "n_mot [rpm]"          # short form: the column, unit from its header
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise DataError(f"mapping file {path} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f"mapping file {path} cannot be read: {exc}") from None
-    try:
-        data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
-    except (ValueError, tomllib.TOMLDecodeError) as exc:
-        kind = "JSON" if path.suffix.lower() == ".json" else "TOML"
-        raise DataError(f"mapping file {path} is not valid {kind}: {exc}") from None
+    data = read_config(path, f"mapping file {path}", DataError)
     unknown = set(data) - {"time", "signals", "delimiter"}
     if unknown:
         raise DataError(f"mapping file {path}: unknown key(s) {', '.join(sorted(unknown))}; "

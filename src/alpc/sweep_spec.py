@@ -18,14 +18,10 @@ from typing import Any
 import numpy as np
 
 from alpc.errors import ParameterError, ScenarioError
+from alpc.io.files import read_config
 from alpc.parameters import SPECS_BY_NAME, ParameterSet, load_parameter_set
 from alpc.parameters.parameter_set import _suggest
 from alpc.simulation import Scenario
-
-try:  # Python 3.11+
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 METHODS = ("grid", "lhs", "list")
 MAX_DESIGNS = 1_000_000
@@ -290,14 +286,5 @@ def parse_sweep_spec(data: dict, origin: str = "sweep spec", folder: Path | str 
 def read_sweep_spec(path, duration: float | None = None) -> SweepSpec:
     """Read and check a sweep spec file (docs/sweeps.md); ``duration`` [s] overrides its scenario's."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"sweep spec {path} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"sweep spec {path} cannot be read: {exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"sweep spec {path} is not valid TOML: {exc}") from None
+    data = read_config(path, f"sweep spec {path}", ScenarioError)
     return parse_sweep_spec(data, origin=str(path), folder=path.parent, duration=duration)

@@ -14,13 +14,10 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from alpc.errors import ParameterError
+from alpc.io.files import read_config
 from alpc.parameters.specs import SPECS, SPECS_BY_NAME, ParameterSpec
 from alpc.parameters.units import format_quantity, to_si
 
-try:  # Python 3.11+
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 SETS_DIR = Path(__file__).with_name("sets")
 
@@ -224,16 +221,7 @@ def _validate(pset: ParameterSet) -> None:
 
 
 def _read_toml(path: Path, origin: str) -> dict:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ParameterError(f"parameter file {origin} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"parameter file {origin} cannot be read: {exc}") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"parameter file {origin} is not valid TOML: {exc}") from None
+    return read_config(path, f"parameter file {origin}", ParameterError)
 
 
 def _from_data(data: dict, origin: str, default_name: str, _seen: tuple = ()) -> ParameterSet:
