@@ -9,6 +9,10 @@ The public API::
 """
 __version__ = "0.1.0"
 
+from alpc._numba_cache import refresh_stale_caches  # noqa: E402
+
+refresh_stale_caches()  # before any compiled module is imported
+
 from alpc.errors import AlpcError, DataError, ParameterError, ScenarioError, SolverError  # noqa: E402
 from alpc.parameters import ParameterSet, builtin_set_names, load_parameter_set  # noqa: E402
 

@@ -11,18 +11,14 @@ import math
 import numpy as np
 
 from alpc.model import layout
+from alpc.parameters.geometry import bore_areas, effective_areas
 
 
 def derived_quantities(pset) -> dict[str, float]:
     """Areas, volumes and constants derived from ``pset`` [SI]."""
-    n = pset["converter.area_ratio"]
-    pistons_per_ratio = 2.0 if pset["converter.area_ratio_definition"] == "total" else 1.0
-    if pset["converter.area_ratio_mode"] == "fixed_Ap":
-        A_p = math.pi * pset["converter.air_bore"] ** 2 / 4.0
-        A_h = A_p / (pistons_per_ratio * n)
-    else:
-        A_h = math.pi * pset["converter.oil_bore"] ** 2 / 4.0
-        A_p = pistons_per_ratio * n * A_h
+    A_p, A_h = bore_areas(pset.values)
+    areas = effective_areas(pset.values)
+    gravity = {"horizontal": 0.0, "vertical_down": 1.0, "vertical_up": -1.0}[pset["converter.orientation"]]
     D_p = math.sqrt(4.0 * A_p / math.pi)
     V_p0 = pset["converter.air_dead_volume"]
     if V_p0 == "auto":
@@ -41,13 +37,14 @@ def derived_quantities(pset) -> dict[str, float]:
     D_m = pset["motor.displacement"] / (2.0 * math.pi)
     static_friction = pset["friction.static"]
     return dict(
+        **areas, F_g=gravity * 9.80665 * pset["converter.piston_mass"],
         A_p=A_p, A_h=A_h, D_p=D_p, V_p0=V_p0, V_h0=V_h0, A_R=A_R,
         A_s=math.pi * pset["hydraulics.suction_port_diameter"] ** 2 / 4.0,
         k_hs=k_hs, c_v=gas_R / (kappa - 1.0), c_p=kappa * gas_R / (kappa - 1.0), D_m=D_m,
         p_s=p_atm + pset["supply.pressure"],
-        # MODEL.md 7.4 item 1: static intensification less static friction [Pa gauge]
-        stall_pressure=(pset["supply.pressure"] * A_p - static_friction) / (2.0 * A_h),
-        oil_per_stroke=2.0 * A_h * pset["converter.stroke"],
+        # MODEL.md 7.4 item 1: static intensification less static friction [Pa gauge], stroke to +x
+        stall_pressure=(pset["supply.pressure"] * areas["A_p1"] - static_friction) / (2.0 * areas["A_h2"]),
+        oil_per_stroke=(areas["A_h1"] + areas["A_h2"]) * pset["converter.stroke"],
         breakout_pressure=(pset["motor.breakout_torque"] + pset["load.external_torque"]) / D_m,
     )
 
@@ -64,6 +61,9 @@ def pack(pset) -> np.ndarray:
         r_lam=pset["valve.laminar_pressure_ratio"], t_d=pset["valve.dead_time"],
         tau_v=pset["valve.transition_time"], delta_sw=pset["valve.switch_margin"],
         A_p=d["A_p"], A_h=d["A_h"], D_p=d["D_p"], L=pset["converter.stroke"],
+        A_p1=d["A_p1"], A_p2=d["A_p2"], A_h1=d["A_h1"], A_h2=d["A_h2"], F_g=d["F_g"],
+        reg_on=1.0 if pset["supply.regulator"] == "dynamic" else 0.0, S_reg=pset["supply.regulator_area"],
+        V_s=pset["supply.line_volume"],
         M_p=pset["converter.piston_mass"], V_p0=d["V_p0"], V_h0=d["V_h0"],
         h=pset["converter.heat_transfer_coefficient"],
         paper_energy=1.0 if pset["converter.energy_form"] == "paper" else 0.0,
@@ -99,4 +99,5 @@ def initial_state(pset) -> np.ndarray:
     y = np.zeros(layout.N_STATES)
     y[layout.P1] = y[layout.P2] = pset["ambient.pressure"]
     y[layout.T1] = y[layout.T2] = pset["ambient.temperature"]
+    y[layout.PS] = pset["ambient.pressure"] + pset["supply.pressure"]  # the line is charged at the start
     return y

@@ -38,14 +38,16 @@ STATES = (
     Slot("motor_speed", "rad/s", 1e2, "motor and load speed"),
     Slot("motor_angle", "rad", 1e2, "motor angle (acts only through the load spring)"),
     Slot("accumulator_oil_volume", "m^3", 1e-4, "oil volume in the accumulator"),
+    Slot("supply_pressure", "Pa", 1e5, "supply line pressure after the regulator, absolute (constant if ideal)"),
 )
 S = _index(STATES)
-X, U, P1, T1, P2, T2, PA1, PA2, PB1, PB2, PU, W, TH, VACC = range(len(STATES))
+X, U, P1, T1, P2, T2, PA1, PA2, PB1, PB2, PU, W, TH, VACC, PS = range(len(STATES))
 N_STATES = len(STATES)
 
 # --- quadratures: running integrals for balances and efficiency --------------------------------
 QUADRATURES = (
-    Slot("supplied_air_mass", "kg", 1e-1, "air mass drawn from the supply"),
+    Slot("supplied_air_mass", "kg", 1e-1, "air mass through the valve's supply paths into the chambers"),
+    Slot("regulator_air_mass", "kg", 1e-1, "air mass through the regulator (= supplied_air_mass if ideal)"),
     Slot("exhausted_air_mass", "kg", 1e-1, "air mass sent to the exhaust (net of backflow)"),
     Slot("net_air_mass_in_1", "kg", 1e-1, "net air mass into chamber 1"),
     Slot("net_air_mass_in_2", "kg", 1e-1, "net air mass into chamber 2"),
@@ -60,7 +62,7 @@ QUADRATURES = (
     Slot("relief_oil_volume", "m^3", 1e-3, "oil through the relief valve"),
     Slot("hydraulic_work", "J", 1e4, "D_m p_u omega integrated: work of the oil on the motor"),
     Slot("load_work", "J", 1e4, "work delivered to the load: (D_m p_u - T_fm) omega"),
-    Slot("supply_air_exergy", "J", 1e4, "q_supply R T_a ln(p_s/p_atm) integrated (isothermal air energy)"),
+    Slot("supply_air_exergy", "J", 1e4, "q_regulator R T_a ln(p_set/p_atm) integrated (isothermal air energy)"),
     Slot("swept_oil_volume", "m^3", 1e-3, "sum over chambers of -dV_j/dt where positive (displacement)"),
 )
 Q = _index(QUADRATURES)
@@ -107,6 +109,7 @@ PARAMETERS = (
     "p_atm", "T_a", "T_s", "p_s", "R", "kappa", "c_v", "c_p",
     "S_sup", "S_exh", "r_lam", "t_d", "tau_v", "delta_sw",
     "A_p", "A_h", "D_p", "L", "M_p", "V_p0", "V_h0", "h", "paper_energy",
+    "A_p1", "A_p2", "A_h1", "A_h2", "F_g", "reg_on", "S_reg", "V_s",
     "F_s", "F_c", "C_visc", "v_s", "v_c", "k_st", "c_st",
     "A_R", "A_s", "C_d", "beta", "rho", "p_guard", "beta_floor",
     "p_cr_d", "p_cr_s", "dp_open", "dp_lam", "leak_frac", "V_u",

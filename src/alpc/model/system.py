@@ -31,7 +31,7 @@ def valve_openings(t, P):
 
 
 @njit(cache=True)
-def _chamber_paths(chamber, t, P, p, T):
+def _chamber_paths(chamber, t, P, p, T, p_supply):
     """Mass flows into one air chamber from the supply and from the atmosphere [kg/s] (signed,
     positive into the chamber) and the matching upstream temperatures for inflow."""
     direction, previous = P[L.K_MODE_DIRECTION], P[L.K_MODE_PREVIOUS]
@@ -41,7 +41,7 @@ def _chamber_paths(chamber, t, P, p, T):
     supply_open = open_now * (direction * sign > 0.0) + open_before * (previous * sign > 0.0)
     exhaust_open = open_now * (direction * sign < 0.0) + open_before * (previous * sign < 0.0)
     kappa, R, r_lam = P[L.K_KAPPA], P[L.K_R], P[L.K_R_LAM]
-    q_sup = restriction_mass_flow(P[L.K_P_S], P[L.K_T_S], p, T, supply_open * P[L.K_S_SUP], kappa, R, r_lam)
+    q_sup = restriction_mass_flow(p_supply, P[L.K_T_S], p, T, supply_open * P[L.K_S_SUP], kappa, R, r_lam)
     q_exh_in = restriction_mass_flow(P[L.K_P_ATM], P[L.K_T_A], p, T, exhaust_open * P[L.K_S_EXH], kappa, R, r_lam)
     return q_sup, q_exh_in
 
@@ -67,7 +67,7 @@ def _air_chamber(q_sup, q_atm, T_sup_up, T_atm_up, p, T, V, dV, P):
     h_in, h_out = h_in1 + h_in2, h_out1 + h_out2  # sum q_in T_up and sum q_out T
     m_in, m_out = m_in1 + m_in2, m_out1 + m_out2
     A_p, D_p = P[L.K_A_P], P[L.K_D_P]
-    area = 2.0 * A_p + math.pi * D_p * V / A_p
+    area = 2.0 * A_p + math.pi * D_p * V / A_p  # end faces + barrel wetted over the equivalent length V/A_p
     heat = P[L.K_H] * area * (P[L.K_T_A] - T)
     dp = (kappa * R * (h_in - h_out) + (kappa - 1.0) * heat - kappa * p * dV) / V
     m = p * V / (R * T)
@@ -97,18 +97,22 @@ def evaluate(t, y, P, dy, qd, sig):
     x, u = y[L.X], y[L.U]
     p1, T1, p2, T2 = y[L.P1], y[L.T1], y[L.P2], y[L.T2]
     pu, w = y[L.PU], y[L.W]
-    A_p, A_h, Lst = P[L.K_A_P], P[L.K_A_H], P[L.K_L]
+    A_p1, A_p2, A_h1, A_h2, Lst = P[L.K_A_P1], P[L.K_A_P2], P[L.K_A_H1], P[L.K_A_H2], P[L.K_L]
     p_atm = P[L.K_P_ATM]
 
+    # --- supply: ideal source at p_s, or a regulator restriction filling the supply line (MODEL.md 3.1)
+    regulated = P[L.K_REG_ON] > 0.5
+    p_supply = y[L.PS] if regulated else P[L.K_P_S]
+
     # --- pneumatic side
-    V1 = P[L.K_V_P0] + A_p * x
-    V2 = P[L.K_V_P0] + A_p * (Lst - x)
-    if p1 <= 0.0 or p2 <= 0.0 or T1 <= 0.0 or T2 <= 0.0 or V1 <= 0.0 or V2 <= 0.0:
+    V1 = P[L.K_V_P0] + A_p1 * x
+    V2 = P[L.K_V_P0] + A_p2 * (Lst - x)
+    if p1 <= 0.0 or p2 <= 0.0 or T1 <= 0.0 or T2 <= 0.0 or V1 <= 0.0 or V2 <= 0.0 or p_supply <= 0.0:
         return 1
-    q_sup1, q_atm1 = _chamber_paths(1, t, P, p1, T1)
-    q_sup2, q_atm2 = _chamber_paths(2, t, P, p2, T2)
-    dp1, dT1, mdot1, E1, H1, m1 = _air_chamber(q_sup1, q_atm1, P[L.K_T_S], P[L.K_T_A], p1, T1, V1, A_p * u, P)
-    dp2, dT2, mdot2, E2, H2, m2 = _air_chamber(q_sup2, q_atm2, P[L.K_T_S], P[L.K_T_A], p2, T2, V2, -A_p * u, P)
+    q_sup1, q_atm1 = _chamber_paths(1, t, P, p1, T1, p_supply)
+    q_sup2, q_atm2 = _chamber_paths(2, t, P, p2, T2, p_supply)
+    dp1, dT1, mdot1, E1, H1, m1 = _air_chamber(q_sup1, q_atm1, P[L.K_T_S], P[L.K_T_A], p1, T1, V1, A_p1 * u, P)
+    dp2, dT2, mdot2, E2, H2, m2 = _air_chamber(q_sup2, q_atm2, P[L.K_T_S], P[L.K_T_A], p2, T2, V2, -A_p2 * u, P)
 
     # --- hydraulic chambers: A1, B1 grow with x; A2, B2 shrink (MODEL.md 1.1)
     beta, p_g, p_floor = P[L.K_BETA], P[L.K_P_GUARD], P[L.K_BETA_FLOOR]
@@ -121,6 +125,7 @@ def evaluate(t, y, P, dy, qd, sig):
     for j in range(4):
         pj = y[L.PA1 + j]
         grows = j == 0 or j == 2  # A1 (index 0) and B1 (index 2)
+        A_h = A_h1 if grows else A_h2
         Vj = V_h0 + A_h * (x if grows else Lst - x)
         dVj = A_h * u if grows else -A_h * u
         q_in = check_valve_flow(-pj, P[L.K_A_S], P[L.K_P_CR_S], C_d, rho, dp_open, dp_lam, leak)
@@ -135,7 +140,7 @@ def evaluate(t, y, P, dy, qd, sig):
             swept -= dVj
 
     # --- piston-rod assembly (MODEL.md 3.5)
-    F_drive = (p1 - p_atm) * A_p - (p2 - p_atm) * A_p + force_oil
+    F_drive = (p1 - p_atm) * A_p1 - (p2 - p_atm) * A_p2 + force_oil + P[L.K_F_G]
     f = stribeck_tanh_friction(u, P[L.K_F_S], P[L.K_F_C], P[L.K_C_VISC], P[L.K_V_S], P[L.K_V_C])
     F_stop = penalty_end_stops(x, u, Lst, P[L.K_K_ST], P[L.K_C_ST])
     dy[L.X] = u
@@ -157,12 +162,21 @@ def evaluate(t, y, P, dy, qd, sig):
     dy[L.W] = (torque - P[L.K_B] * w - P[L.K_G] * y[L.TH] - P[L.K_T_L] * math.tanh(w / w_c) - T_fm) / P[L.K_J]
     dy[L.TH] = w
 
-    # --- supply / exhaust bookkeeping
+    # --- supply / exhaust bookkeeping; the supply line is isothermal at T_s (a long hose)
     q_supply = q_sup1 + q_sup2
     q_exhaust = -(q_atm1 + q_atm2)
-    exergy = q_supply * P[L.K_R] * P[L.K_T_A] * math.log(P[L.K_P_S] / p_atm)
+    if regulated:
+        T_s = P[L.K_T_S]
+        q_regulator = restriction_mass_flow(P[L.K_P_S], T_s, p_supply, T_s, P[L.K_S_REG], P[L.K_KAPPA],
+                                            P[L.K_R], P[L.K_R_LAM])
+        dy[L.PS] = P[L.K_R] * T_s / P[L.K_V_S] * (q_regulator - q_supply)
+    else:
+        q_regulator = q_supply
+        dy[L.PS] = 0.0
+    exergy = q_regulator * P[L.K_R] * P[L.K_T_A] * math.log(P[L.K_P_S] / p_atm)
 
     qd[L.Q_SUPPLIED_AIR_MASS] = q_supply
+    qd[L.Q_REGULATOR_AIR_MASS] = q_regulator
     qd[L.Q_EXHAUSTED_AIR_MASS] = q_exhaust
     qd[L.Q_NET_AIR_MASS_IN_1] = mdot1
     qd[L.Q_NET_AIR_MASS_IN_2] = mdot2

@@ -216,8 +216,16 @@ def _validate(pset: ParameterSet) -> None:
     if values["converter.area_ratio_definition"] == "per_piston" and values["converter.area_ratio"] <= 2.0:
         fail("converter.area_ratio", "must be > 2 with area_ratio_definition = per_piston "
                                      "(the static intensification n/2 must exceed 1)")
-    if values["supply.temperature"] <= 0 or values["ambient.temperature"] <= 0:
-        fail("supply.temperature", "must be positive")
+    from alpc.parameters.geometry import bore_areas, effective_areas
+
+    A_p, A_h = bore_areas(values)
+    for name, area in effective_areas(values).items():
+        bore, rod = ("air", A_p) if name.startswith("A_p") else ("oil", A_h)
+        if area <= 0.05 * rod:
+            side = name[-1]
+            fail(f"converter.{bore}_rod_diameter_{side}",
+                 f"leaves {area / rod:.0%} of the {bore} bore area; the rod must be thinner than the bore "
+                 f"({math.sqrt(4 * rod / math.pi) * 1e3:.4g} mm)")
 
 
 def _read_toml(path: Path, origin: str) -> dict:

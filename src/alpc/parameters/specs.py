@@ -86,6 +86,11 @@ SPECS: tuple[ParameterSpec, ...] = (
     _p("supply.pressure", "p_in", "Pa", "MPa", "regulator set-point, gauge (absolute = p_atm + p_in)",
        low=0.0, low_inclusive=False, high=5e6, pressure_reference="gauge"),
     _p("supply.temperature", "T_s", "K", "K", "temperature of the supplied air", low=150.0, high=500.0),
+    _p("supply.regulator", "", "", "", "ideal: the valve sees p_in at once; dynamic: regulator restriction "
+       "S_reg filling a supply line of volume V_s (isothermal)", kind="choice", choices=("ideal", "dynamic")),
+    _p("supply.regulator_area", "S_reg", "m^2", "mm^2", "effective area of the regulator (dynamic regulator)", **POS),
+    _p("supply.line_volume", "V_s", "m^3", "L", "supply line volume between regulator and valve (dynamic regulator)",
+       **POS),
     # valve
     _p("valve.effective_area_supply", "S_e", "m^2", "mm^2", "effective area of the supply paths P->A/B", **POS),
     _p("valve.effective_area_exhaust", "S_exh", "m^2", "mm^2", "effective area of the exhaust paths A/B->R", **POS),
@@ -106,6 +111,14 @@ SPECS: tuple[ParameterSpec, ...] = (
        kind="choice", choices=("total", "per_piston")),
     _p("converter.stroke", "L", "m", "mm", "piston stroke", **POS, high=20.0),
     _p("converter.piston_mass", "M_p", "kg", "kg", "mass of piston, rods and plungers", **POS),
+    _p("converter.air_rod_diameter_1", "d_r,p1", "m", "mm", "rod diameter on the chamber-1 side of the air piston "
+       "(0: the full bore area)", **NONNEG),
+    _p("converter.air_rod_diameter_2", "d_r,p2", "m", "mm", "rod diameter on the chamber-2 side of the air piston", **NONNEG),
+    _p("converter.oil_rod_diameter_1", "d_r,h1", "m", "mm", "rod diameter in oil chambers A1 and B1 (0: full plunger area)",
+       **NONNEG),
+    _p("converter.oil_rod_diameter_2", "d_r,h2", "m", "mm", "rod diameter in oil chambers A2 and B2", **NONNEG),
+    _p("converter.orientation", "", "", "", "horizontal (no gravity), vertical_down (+x points down) or vertical_up",
+       kind="choice", choices=("horizontal", "vertical_down", "vertical_up")),
     _p("converter.air_dead_volume", "V_p0", "m^3", "cm^3",
        "dead volume of each air chamber (auto: A_p*10 mm + 20 cm^3)", kind="float_or_auto", **POS),
     _p("converter.oil_dead_volume", "V_h0", "m^3", "cm^3",
