@@ -323,6 +323,20 @@ def default_output_times(duration: float, step: float = 1e-3) -> np.ndarray:
     return t
 
 
+# Options the reference does not implement, with the value it assumes (it was written for the
+# model of MODEL.md with an ideal source, through-rods and a horizontal axis).
+NOT_COVERED = {"supply.regulator": "ideal", "converter.air_rod_diameter_1": 0.0, "converter.air_rod_diameter_2": 0.0,
+               "converter.oil_rod_diameter_1": 0.0, "converter.oil_rod_diameter_2": 0.0,
+               "converter.orientation": "horizontal"}
+
+
+def _check_covered(pset) -> None:
+    for name, assumed in NOT_COVERED.items():
+        if pset[name] != assumed:
+            raise ScenarioError(f"the reference implementation covers only {name} = {assumed!r}, "
+                                f"not {pset.quantity_text(name)}")
+
+
 def simulate_reference(pset, duration: float, t_eval=None, rtol: float = 1e-6,
                        method: str = "BDF") -> ReferenceResult:
     """Simulate the model for ``duration`` seconds (MODEL.md 7.1-7.2 for the numerics).
@@ -339,6 +353,7 @@ def simulate_reference(pset, duration: float, t_eval=None, rtol: float = 1e-6,
         raise ScenarioError(f"method = {method!r} must be 'BDF' or 'Radau'")
     if not rtol > 0.0:
         raise ScenarioError(f"rtol = {rtol!r} must be positive")
+    _check_covered(pset)
     c = derive_constants(pset)
     t_out = default_output_times(duration) if t_eval is None else np.asarray(t_eval, dtype=float)
     if t_out.size and (t_out.min() < 0.0 or t_out.max() > duration):

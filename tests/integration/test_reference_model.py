@@ -95,3 +95,12 @@ def test_valve_reverses_at_stroke_ends_and_alternates(paper):
     if len(rev) >= 3:
         strokes = np.diff(rev)
         assert strokes[-1] == pytest.approx(strokes[-2], rel=0.01)
+
+
+def test_reference_refuses_options_it_does_not_model():
+    """The reference must not silently ignore options of the fast model it does not implement."""
+    from alpc.errors import ScenarioError
+
+    pset = load_parameter_set("paper").with_values({"supply.regulator": "dynamic"})
+    with pytest.raises(ScenarioError, match="supply.regulator"):
+        simulate_reference(pset, 1.0)

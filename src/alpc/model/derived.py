@@ -63,7 +63,7 @@ def pack(pset) -> np.ndarray:
         A_p=d["A_p"], A_h=d["A_h"], D_p=d["D_p"], L=pset["converter.stroke"],
         A_p1=d["A_p1"], A_p2=d["A_p2"], A_h1=d["A_h1"], A_h2=d["A_h2"], F_g=d["F_g"],
         reg_on=1.0 if pset["supply.regulator"] == "dynamic" else 0.0, S_reg=pset["supply.regulator_area"],
-        V_s=pset["supply.line_volume"],
+        V_sup=pset["supply.line_volume"],
         M_p=pset["converter.piston_mass"], V_p0=d["V_p0"], V_h0=d["V_h0"],
         h=pset["converter.heat_transfer_coefficient"],
         paper_energy=1.0 if pset["converter.energy_form"] == "paper" else 0.0,

@@ -109,7 +109,7 @@ PARAMETERS = (
     "p_atm", "T_a", "T_s", "p_s", "R", "kappa", "c_v", "c_p",
     "S_sup", "S_exh", "r_lam", "t_d", "tau_v", "delta_sw",
     "A_p", "A_h", "D_p", "L", "M_p", "V_p0", "V_h0", "h", "paper_energy",
-    "A_p1", "A_p2", "A_h1", "A_h2", "F_g", "reg_on", "S_reg", "V_s",
+    "A_p1", "A_p2", "A_h1", "A_h2", "F_g", "reg_on", "S_reg", "V_sup",
     "F_s", "F_c", "C_visc", "v_s", "v_c", "k_st", "c_st",
     "A_R", "A_s", "C_d", "beta", "rho", "p_guard", "beta_floor",
     "p_cr_d", "p_cr_s", "dp_open", "dp_lam", "leak_frac", "V_u",
@@ -122,6 +122,8 @@ PARAMETERS = (
 )
 PI = {name: i for i, name in enumerate(PARAMETERS)}
 N_PARAMS = len(PARAMETERS)
-globals().update({f"K_{name.upper()}": i for name, i in PI.items()})
+_K = {f"K_{name.upper()}": i for name, i in PI.items()}
+assert len(_K) == N_PARAMS, "parameter names must stay distinct when upper-cased"
+globals().update(_K)
 globals().update({f"Q_{s.name.upper()}": i for i, s in enumerate(QUADRATURES)})
 globals().update({f"O_{s.name.upper()}": i for i, s in enumerate(SIGNALS)})

@@ -169,7 +169,7 @@ def evaluate(t, y, P, dy, qd, sig):
         T_s = P[L.K_T_S]
         q_regulator = restriction_mass_flow(P[L.K_P_S], T_s, p_supply, T_s, P[L.K_S_REG], P[L.K_KAPPA],
                                             P[L.K_R], P[L.K_R_LAM])
-        dy[L.PS] = P[L.K_R] * T_s / P[L.K_V_S] * (q_regulator - q_supply)
+        dy[L.PS] = P[L.K_R] * T_s / P[L.K_V_SUP] * (q_regulator - q_supply)
     else:
         q_regulator = q_supply
         dy[L.PS] = 0.0

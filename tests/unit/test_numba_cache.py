@@ -1,0 +1,26 @@
+"""The numba cache guard (alpc._numba_cache): numba keys a cache on the function's own file, so
+a change in a callee's file must drop the callers' caches. Oracle: files on disk before/after."""
+from alpc import _numba_cache
+
+
+def test_changed_sources_drop_cache_files_and_unchanged_keep_them(tmp_path, monkeypatch):
+    source = tmp_path / "model.py"
+    source.write_text("x = 1\n")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    stale = [cache / "model.evaluate-10.py311.nbi", cache / "model.evaluate-10.py311.1.nbc"]
+    other = cache / "unrelated.f-1.py311.nbi"
+    for f in [*stale, other]:
+        f.write_text("cached")
+    monkeypatch.setattr(_numba_cache, "_compiled_sources", lambda: [source])
+    monkeypatch.setattr(_numba_cache, "_STAMP", tmp_path / "stamp")
+
+    _numba_cache.refresh_stale_caches()  # no stamp yet: treated as changed
+    assert not any(f.exists() for f in stale) and other.exists()
+    for f in stale:
+        f.write_text("fresh")
+    _numba_cache.refresh_stale_caches()  # nothing changed: caches kept
+    assert all(f.exists() for f in stale)
+    source.write_text("x = 2\n")
+    _numba_cache.refresh_stale_caches()  # a source changed: its caches go
+    assert not any(f.exists() for f in stale) and other.exists()
