@@ -13,7 +13,8 @@ import sys
 from pathlib import Path
 
 import alpc
-from alpc.calibration import calibrate, resolve_free_parameters, write_calibration
+from alpc.calibration import calibrate, resolve_free_parameters
+from alpc.calibration_report import write_calibration
 from alpc.data import synthetic_data_path
 from alpc.data.make_synthetic import TRUTH
 from alpc.measurements import read_measurements

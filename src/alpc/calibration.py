@@ -31,7 +31,6 @@ from alpc import __version__
 from alpc import simulation as _simulation
 from alpc import validation
 from alpc.errors import DataError, ParameterError
-from alpc.io.report import figure_png, write_report
 from alpc.parameters import SPECS_BY_NAME, ParameterSet
 from alpc.parameters.units import from_si, to_si
 
@@ -469,84 +468,3 @@ def _calibrated_set(base, fitted, measurement, free, estimates, errors, names, a
             provenance[f.name] = (f"calibrated to {Path(measurement.path).name} (sha256 {measurement.sha256[:12]}) "
                                   f"on {today[:10]}: {f.show(estimates[f.name])} +- {f.show(errors[f.name], 3)}")
     return ParameterSet(f"{base.name}-calibrated", fitted.values, fitted.origins, source, provenance)
-
-
-# --------------------------------------------------------------------------------------- report
-
-
-def calibration_blocks(cal: Calibration, figures: bool = True) -> list:
-    """The calibration report as blocks for :mod:`alpc.io.report`."""
-    m = cal.after.measurement
-    st = cal.statistics
-    blocks = [("h1", f"Calibration of {cal.parameters.source.get('calibrated_from')} to {m.path}"),
-              ("p", f"Data: {m.describe()}; sha256 {m.sha256}."),
-              ("p", f"Fitted {', '.join(cal.labels)} to {', '.join(cal.signals)} by {st['method']}: {st['message']} "
-                    f"({st['simulations']} simulations). Residuals normalised by each signal's measured "
-                    f"{st['normalise']}; cost {st['cost_start']:.4g} -> {st['cost_final']:.4g}."),
-              ("p", f"Sensor model: {cal.sensor.describe()}.")]
-    blocks += [("warn", w) for w in cal.warnings]
-    rows = []
-    for f in cal.free:
-        est, se = cal.estimates[f.name], cal.standard_errors[f.name]
-        lo, hi = cal.confidence_intervals[f.name]
-        rows.append([f.name, f.show(f.start), f.show(est), f.show(se, 3), _rel(se, est),
-                     f"{f.show(lo)} .. {f.show(hi)}", f"{f.show(f.low, 4)} .. {f.show(f.high, 4)}"])
-    if cal.offset_fitted:
-        lo, hi = cal.confidence_intervals[OFFSET]
-        rows.append([OFFSET, f"{cal.before.alignment.offset:.5g} s", f"{cal.offset:.5g} s",
-                     f"{cal.standard_errors[OFFSET]:.3g} s", "-", f"{lo:.5g} .. {hi:.5g} s", "-"])
-    level = f"{cal.confidence_level:.0%}"
-    blocks += [("h2", "Estimates"),
-               ("table", ["parameter", "start", "estimate", "standard error", "relative SE", f"{level} interval",
-                          "bounds"], rows),
-               ("p", "Standard errors assume independent residuals and a correct model; model error and "
-                     "correlated sensor errors make the true uncertainty larger."),
-               ("h2", "Correlations of the estimates"),
-               ("table", [""] + cal.labels, [[a] + [float(v) for v in cal.correlation[i]]
-                                              for i, a in enumerate(cal.labels)]),
-               ("h2", "Fit before and after (simulated - measured)")]
-    rows = []
-    for name in cal.signals:
-        b, a = cal.before.signals[name], cal.after.signals[name]
-        rows.append([name, a.unit, b.metrics["rmse"], a.metrics["rmse"], b.metrics["nrmse"], a.metrics["nrmse"],
-                     b.metrics["r2"], a.metrics["r2"], b.metrics["mean_error"], a.metrics["mean_error"]])
-    blocks.append(("table", ["signal", "unit", "RMSE before", "RMSE after", "NRMSE before", "NRMSE after",
-                             "R² before", "R² after", "mean error before", "mean error after"], rows))
-    blocks += validation.cycle_blocks(cal.after)
-    if figures:
-        for name in cal.signals:
-            b, a = cal.before.signals[name], cal.after.signals[name]
-            fig = validation.plot_overlay(cal.after.time, {"measured": a.measured, "calibrated": a.simulated,
-                                                           "start": b.simulated}, name, a.unit,
-                                          title=f"{name}: measured, calibrated and start values")
-            blocks.append(("img", f"figure_{name}.png", f"{name}: before and after calibration",
-                           figure_png(fig)))
-    return blocks
-
-
-def _rel(se, est):
-    return f"{se / abs(est):.2%}" if est else "-"
-
-
-def calibration_record(cal: Calibration) -> dict:
-    return {"estimates": cal.estimates, "standard_errors": cal.standard_errors,
-            "confidence_level": cal.confidence_level,
-            "confidence_intervals": {k: list(v) for k, v in cal.confidence_intervals.items()},
-            "labels": cal.labels, "correlation": cal.correlation.tolist(),
-            "start": {f.name: f.start for f in cal.free}, "bounds": {f.name: [f.low, f.high] for f in cal.free},
-            "time_offset_s": cal.offset, "time_offset_fitted": cal.offset_fitted,
-            "signals": cal.signals, "warnings": cal.warnings, "statistics": cal.statistics,
-            "before": validation.comparison_record(cal.before), "after": validation.comparison_record(cal.after),
-            "data_file": cal.after.measurement.path, "data_sha256": cal.after.measurement.sha256,
-            "alpc_version": __version__, "units": "SI"}
-
-
-def write_calibration(cal: Calibration, folder, figures: bool = True) -> list:
-    """calibrated.toml, calibration.md/.html, calibration.json and figures into ``folder``."""
-    from alpc.io.outputs import write_json
-
-    folder = Path(folder)
-    (folder / "calibrated.toml").write_text(cal.parameters.to_toml(), encoding="utf-8")
-    written = write_report(calibration_blocks(cal, figures), folder, "calibration", "alpc calibration")
-    write_json(folder / "calibration.json", calibration_record(cal))
-    return [folder / "calibrated.toml", folder / "calibration.json"] + written

@@ -112,7 +112,8 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_calibrate(args) -> int:
-    from alpc.calibration import calibrate, resolve_free_parameters, write_calibration
+    from alpc.calibration import calibrate, resolve_free_parameters
+    from alpc.calibration_report import write_calibration
     from alpc.io.outputs import staged_output
 
     pset, sensor, measurement, names, offset, max_offset = _inputs(args)

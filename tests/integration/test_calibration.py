@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from alpc.calibration import calibrate, resolve_free_parameters, write_calibration
+from alpc.calibration import calibrate, resolve_free_parameters
+from alpc.calibration_report import write_calibration
 from alpc.data.make_synthetic import make, sensor_model
 from alpc.errors import ParameterError
 from alpc.measurements import read_measurements
