@@ -5,9 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from alpc import __version__, validation
+from alpc.calibration import OFFSET
 from alpc.io.report import figure_png, write_report
-
-OFFSET = "time_offset"
 
 
 def calibration_blocks(cal, figures: bool = True) -> list:
