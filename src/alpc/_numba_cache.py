@@ -15,6 +15,16 @@ _ROOT = Path(__file__).resolve().parent
 _STAMP = _ROOT / "model" / "__pycache__" / "numba-sources.sha256"
 
 
+def _stamp_paths() -> list[Path]:
+    """Where the sources' hash is recorded: beside the package, or (read-only install) in the
+    user's cache folder, keyed by the package's location."""
+    import os
+
+    home = Path(os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    key = hashlib.sha256(str(_ROOT).encode()).hexdigest()[:16]
+    return [_STAMP, home / "alpc" / f"numba-sources-{key}.sha256"]
+
+
 def _compiled_sources() -> list[Path]:
     return sorted([*_ROOT.glob("physics/*.py"), *_ROOT.glob("model/*.py"), _ROOT / "_callbacks.py",
                    _ROOT / "simulation.py"])
@@ -45,11 +55,13 @@ def refresh_stale_caches() -> None:
     """Drop the compiled modules' cache files when any of their sources changed (one hash when not)."""
     files = _compiled_sources()
     digest = hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()
-    try:
-        if _STAMP.exists() and _STAMP.read_text().strip() == digest:
-            return
-    except OSError:
-        pass
+    stamps = _stamp_paths()
+    for stamp in stamps:
+        try:
+            if stamp.exists() and stamp.read_text().strip() == digest:
+                return
+        except OSError:
+            pass
     for source in files:
         for folder in _cache_dirs(source):
             for stale in [*folder.glob(f"{source.stem}.*.nbi"), *folder.glob(f"{source.stem}.*.nbc")]:
@@ -57,8 +69,10 @@ def refresh_stale_caches() -> None:
                     stale.unlink()
                 except OSError:
                     pass
-    try:
-        _STAMP.parent.mkdir(parents=True, exist_ok=True)
-        _STAMP.write_text(digest)
-    except OSError:  # read-only install: checked again next time, nothing else lost
-        pass
+    for stamp in stamps:
+        try:
+            stamp.parent.mkdir(parents=True, exist_ok=True)
+            stamp.write_text(digest)
+            return
+        except OSError:  # read-only install: try the user's cache folder
+            continue

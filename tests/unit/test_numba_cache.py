@@ -13,10 +13,12 @@ def test_changed_sources_drop_cache_files_and_unchanged_keep_them(tmp_path, monk
     for f in [*stale, other]:
         f.write_text("cached")
     monkeypatch.setattr(_numba_cache, "_compiled_sources", lambda: [source])
-    monkeypatch.setattr(_numba_cache, "_STAMP", tmp_path / "stamp")
+    monkeypatch.setattr(_numba_cache, "_stamp_paths", lambda: [tmp_path / "ro" / "stamp", tmp_path / "stamp"])
+    (tmp_path / "ro").write_text("a file, so the first stamp folder cannot be made (read-only install)")
 
     _numba_cache.refresh_stale_caches()  # no stamp yet: treated as changed
     assert not any(f.exists() for f in stale) and other.exists()
+    assert (tmp_path / "stamp").exists()  # recorded in the fallback place
     for f in stale:
         f.write_text("fresh")
     _numba_cache.refresh_stale_caches()  # nothing changed: caches kept
