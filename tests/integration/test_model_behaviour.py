@@ -70,7 +70,8 @@ def test_steady_motor_speed_at_constant_inflow():
 def test_valve_switches_at_stroke_ends_and_alternates(paper_run):
     """Oracle: MODEL.md 3.2. Triggers at x = L - delta_sw (direction +1) and delta_sw (-1) to
     1 um; reversal = trigger + dead time to 1e-9 s; directions alternate; the motor never turns
-    backwards under the default load; strokes after the first cycle last equally long (0.1 %)."""
+    backwards under the default load; strokes after the first cycle last equally long (0.1 %);
+    end-stop penetration under 1 mm."""
     pset = paper_run.parameters
     L_, margin, t_d = pset["converter.stroke"], pset["valve.switch_margin"], pset["valve.dead_time"]
     x = paper_run["piston_position"]
@@ -88,6 +89,8 @@ def test_valve_switches_at_stroke_ends_and_alternates(paper_run):
     assert paper_run["motor_speed"][paper_run.t > 0.1].min() > 10.0
     strokes = np.diff(paper_run.reversal_times)[2:]
     assert np.ptp(strokes) < 1e-3 * strokes.mean()
+    # MODEL.md 10: the piston bottoms out during the dead time, but the stop penetration stays well under 1 mm
+    assert x.min() > -1e-3 and x.max() < L_ + 1e-3
     # symmetric plungers: A and B chambers carry identical pressures
     assert np.max(np.abs(paper_run["oil_pressure_A2"] - paper_run["oil_pressure_B2"])) < 1.0
 
