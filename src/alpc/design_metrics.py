@@ -16,9 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from alpc import metrics
-
-_LPM = 6e4  # (m^3/s) -> (L/min)
-_RPM = 60.0 / (2.0 * math.pi)  # (rad/s) -> (r/min)
+from alpc.results import LPM_PER_M3S as _LPM, RPM_PER_RADS as _RPM
 
 
 class Signal(NamedTuple):
@@ -168,19 +166,20 @@ def _quadrature_change(result, name: str) -> float:
 
 
 def air_mass_per_cycle(result) -> float:
-    """Air drawn from the supply per window cycle [kg] (quadrature ``supplied_air_mass``)."""
-    return _per_cycle(result, "supplied_air_mass")
+    """Air drawn from the source per window cycle [kg] (quadrature ``regulator_air_mass``: through
+    the regulator, which is the valve's supply flow when the source is ideal)."""
+    return _per_cycle(result, "regulator_air_mass")
 
 
 def efficiency_load_over_air_exergy(result) -> float:
     """Load (shaft) work over the supply-air exergy in the window [-]:
-    ∫(D_m p_u − T_fm) ω dt / ∫ q_supply R T_a ln(p_s/p_atm) dt."""
+    ∫(D_m p_u − T_fm) ω dt / ∫ q_regulator R T_a ln(p_set/p_atm) dt."""
     return _ratio(_quadrature_change(result, "load_work"), _quadrature_change(result, "supply_air_exergy"))
 
 
 def efficiency_hydraulic_over_air_exergy(result) -> float:
     """Hydraulic work over the supply-air exergy in the window [-]:
-    ∫ D_m p_u ω dt / ∫ q_supply R T_a ln(p_s/p_atm) dt."""
+    ∫ D_m p_u ω dt / ∫ q_regulator R T_a ln(p_set/p_atm) dt."""
     return _ratio(_quadrature_change(result, "hydraulic_work"), _quadrature_change(result, "supply_air_exergy"))
 
 

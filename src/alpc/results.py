@@ -14,11 +14,11 @@ import numpy as np
 
 from alpc import metrics
 
-_LPM = 6e4  # (m^3/s) -> (L/min)
-_RPM = 60.0 / (2.0 * math.pi)  # (rad/s) -> (r/min)
+LPM_PER_M3S = 6e4  # (m^3/s) -> (L/min)
+RPM_PER_RADS = 60.0 / (2.0 * math.pi)  # (rad/s) -> (r/min)
 
 # SI unit -> (display unit, factor); pressures get their reference from the signal name
-_BY_UNIT = {"N*m": ("N m", 1.0), "m": ("mm", 1e3), "m^3/s": ("L/min", _LPM), "rad/s": ("r/min", _RPM), "kg": ("g", 1e3),
+_BY_UNIT = {"N*m": ("N m", 1.0), "m": ("mm", 1e3), "m^3/s": ("L/min", LPM_PER_M3S), "rad/s": ("r/min", RPM_PER_RADS), "kg": ("g", 1e3),
             "kg/s": ("g/s", 1e3), "m^3": ("L", 1e3), "Pa": ("MPa", 1e-6)}
 
 
@@ -90,53 +90,46 @@ class Result:
         return plot_overview(self, path=path)
 
 
-SUMMARY_SIGNALS = (("torque", "output_torque", "N*m", 1.0), ("speed", "motor_speed", "r/min", _RPM),
-                   ("flow", "motor_flow", "L/min", _LPM), ("pressure", "delivery_pressure", "MPa", 1e-6))
+_SUMMARY_TAGS = {"torque": "Nm", "speed": "rpm", "flow": "lpm", "pressure": "MPa"}  # mean_torque_Nm, ...
 
 
 def summarize(result: Result) -> dict[str, Any]:
     """The summary of ``result``: time-weighted means and population variances over the
-    complete cycles after the first (MODEL.md 4), in display units, with counts and provenance."""
-    rev = [r for r in result.reversal_times if r <= result.t[-1]]
+    complete cycles after the first (MODEL.md 4), in display units, with counts and provenance.
+    The statistics are :mod:`alpc.design_metrics`' (one implementation for runs and sweeps)."""
+    from alpc import design_metrics as dm
+
+    rev = dm.reversals(result)
     counts = metrics.count_strokes_and_cycles(rev, float(result.t[-1])) if rev else None
     out: dict[str, Any] = {
         "strokes": counts.strokes if counts else 0,
         "cycles": counts.cycles if counts else 0,
         "reversal_times_s": [round(r, 6) for r in rev],
     }
-    try:
-        windows = metrics.cycle_windows(rev, skip_cycles=1)
-    except ValueError:
-        windows = []
+    windows = dm.window_cycles(result)
     if windows:
-        t0, t1 = windows[0][0], windows[-1][1]
-        out["metric_window_s"] = [t0, t1]
+        out["metric_window_s"] = [windows[0][0], windows[-1][1]]
         out["metric_cycles"] = len(windows)
         out["cycle_period_s"] = float(np.mean([b - a for a, b in windows]))
-        for key, name, unit, factor in SUMMARY_SIGNALS:
-            stats = metrics.cycle_statistics(result.t, result.signals[name] * factor, rev, skip_cycles=1)
-            out[f"mean_{key}_{_unit_tag(unit)}"] = stats["mean"]
-            out[f"variance_{key}"] = stats["variance"]
-            out[f"cycle_means_{key}"] = stats["cycle_means"]
-            out[f"cycle_variances_{key}"] = stats["cycle_variances"]
-        tw, pw = metrics.window(result.t, result.signals["delivery_pressure"], t0, t1)
-        out["peak_pressure_MPa"] = float(pw.max() * 1e-6)
-        i0, i1 = rev.index(t0), rev.index(t1)
-        air = [result.reversal_quadratures[i]["supplied_air_mass"] for i in (i0, i1)]
-        out["air_mass_per_cycle_kg"] = (air[1] - air[0]) / len(windows)
-        work = [result.reversal_quadratures[i]["load_work"] for i in (i0, i1)]
-        exergy = [result.reversal_quadratures[i]["supply_air_exergy"] for i in (i0, i1)]
-        out["efficiency_shaft_over_air_exergy"] = (work[1] - work[0]) / (exergy[1] - exergy[0])
+        for s in dm.SIGNALS:
+            whole, per_cycle = dm.window_statistics(result, s.key), dm.cycle_statistics(result, s.key)
+            out[f"mean_{s.key}_{_SUMMARY_TAGS[s.key]}"] = whole["mean"]
+            out[f"variance_{s.key}"] = whole["variance"]
+            out[f"cycle_means_{s.key}"] = per_cycle["mean"]
+            out[f"cycle_variances_{s.key}"] = per_cycle["variance"]
+        out["peak_pressure_MPa"] = dm.window_statistics(result, "pressure")["max"]
+        out["air_mass_per_cycle_kg"] = dm.air_mass_per_cycle(result)
+        out["efficiency_shaft_over_air_exergy"] = dm.efficiency_load_over_air_exergy(result)
     else:
         out["note"] = (f"no complete working cycle after the first one: {len(rev)} valve reversals in "
                        f"{result.t[-1]:g} s; averages need at least 5 (simulate longer, e.g. --duration 30s)")
-        for key, _, unit, _ in SUMMARY_SIGNALS:
-            out[f"mean_{key}_{_unit_tag(unit)}"] = None
+        for key, tag in _SUMMARY_TAGS.items():
+            out[f"mean_{key}_{tag}"] = None
             out[f"variance_{key}"] = None
         out["peak_pressure_MPa"] = None
         out["cycle_period_s"] = None
     out["peak_pressure_whole_run_MPa"] = float(result.signals["delivery_pressure"].max() * 1e-6)
-    out["air_mass_used_kg"] = result.quadratures["supplied_air_mass"]
+    out["air_mass_used_kg"] = result.quadratures["regulator_air_mass"]
     out["variance_units"] = {"torque": "(N*m)^2", "speed": "(r/min)^2", "flow": "(L/min)^2",
                              "pressure": "MPa^2"}
     out["solver"] = dict(result.statistics)
@@ -146,7 +139,3 @@ def summarize(result: Result) -> dict[str, Any]:
     out["parameters"] = result.parameters.to_dict()
     out["alpc_version"] = result.version
     return out
-
-
-def _unit_tag(unit: str) -> str:
-    return {"N*m": "Nm", "r/min": "rpm", "L/min": "lpm", "MPa": "MPa"}[unit]

@@ -19,7 +19,8 @@ T = np.arange(10001) / 1000.0  # exact multiples of 1 ms, 0 .. 10 s
 
 def _quadratures(k):
     """Quadratures at reversal k: non-linear in k, so skipping the first cycle matters."""
-    return {"supplied_air_mass": 0.1 * k + 0.01 * k * k, "supply_air_exergy": 100.0 * k + 3.0 * k * k,
+    return {"supplied_air_mass": 0.1 * k + 0.01 * k * k, "regulator_air_mass": 0.1 * k + 0.012 * k * k,
+            "supply_air_exergy": 100.0 * k + 3.0 * k * k,
             "load_work": 10.0 * k, "hydraulic_work": 12.0 * k}
 
 
@@ -120,7 +121,8 @@ def test_air_and_efficiency_from_reversal_quadratures(synthetic):
     q2, q8 = _quadratures(2), _quadratures(8)
     row = dm.design_metrics(result)
     d = {k: q8[k] - q2[k] for k in q2}
-    assert row["air_mass_per_cycle"] == pytest.approx(d["supplied_air_mass"] / 3, rel=1e-12)
+    # air consumed is what the source gives (through the regulator), not the valve's draw
+    assert row["air_mass_per_cycle"] == pytest.approx(d["regulator_air_mass"] / 3, rel=1e-12)
     assert row["air_exergy_per_cycle"] == pytest.approx(d["supply_air_exergy"] / 3, rel=1e-12)
     assert row["load_work_per_cycle"] == pytest.approx(d["load_work"] / 3, rel=1e-12)
     assert row["efficiency_load_over_air_exergy"] == pytest.approx(d["load_work"] / d["supply_air_exergy"], rel=1e-12)
