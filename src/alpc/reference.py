@@ -327,7 +327,7 @@ def default_output_times(duration: float, step: float = 1e-3) -> np.ndarray:
 # model of MODEL.md with an ideal source, through-rods and a horizontal axis).
 NOT_COVERED = {"supply.regulator": "ideal", "converter.air_rod_diameter_1": 0.0, "converter.air_rod_diameter_2": 0.0,
                "converter.oil_rod_diameter_1": 0.0, "converter.oil_rod_diameter_2": 0.0,
-               "converter.orientation": "horizontal"}
+               "converter.orientation": "horizontal", "line.makeup_valve": False}
 
 
 def _check_covered(pset) -> None:

@@ -10,6 +10,15 @@ from alpc.model.derived import derived_quantities
 from alpc.physics.hydraulics import guarded_bulk_modulus
 
 
+@pytest.fixture(scope="module")
+def makeup_run():
+    """The paper set with the anti-cavitation make-up valve on the HP line."""
+    from alpc.parameters import load_parameter_set
+    from alpc.simulation import simulate
+
+    return simulate(load_parameter_set("paper").with_values({"line.makeup_valve": True}), duration=20.0)
+
+
 def _air_masses(run):
     return run["air_mass_1"], run["air_mass_2"]
 
@@ -72,7 +81,7 @@ def _compression_volume(run):
     return total
 
 
-@pytest.mark.parametrize("which", ["paper_run", "experiment_run"])
+@pytest.mark.parametrize("which", ["paper_run", "experiment_run", "makeup_run"])
 def test_oil_volume_balance(which, request):
     """Oil drawn from the tank = motor (incl. leakage) + relief + accumulator + compression of the
     oil in the chambers and line + change of the chambers' geometric volume (zero for the
@@ -82,7 +91,7 @@ def test_oil_volume_balance(which, request):
     q = run.quadratures
     acc = run["accumulator_oil_volume"][-1]
     compression = _compression_volume(run)
-    drawn = q["sucked_oil_volume"]
+    drawn = q["sucked_oil_volume"] + q["makeup_oil_volume"]
     assert drawn > 1e-3
     balance = drawn - q["motor_oil_volume"] - q["relief_oil_volume"] - acc - compression
     assert abs(balance) < 1e-3 * drawn

@@ -91,8 +91,10 @@ def test_valve_switches_at_stroke_ends_and_alternates(paper_run):
     assert np.ptp(strokes) < 1e-3 * strokes.mean()
     # MODEL.md 10: the piston bottoms out during the dead time, but the stop penetration stays well under 1 mm
     assert x.min() > -1e-3 and x.max() < L_ + 1e-3
-    # symmetric plungers: A and B chambers carry identical pressures
-    assert np.max(np.abs(paper_run["oil_pressure_A2"] - paper_run["oil_pressure_B2"])) < 1.0
+    # symmetric plungers: A and B chambers carry identical pressures, up to the solver tolerance
+    # (the difference-quotient Jacobian perturbs A and B separately): 10 rtol of the peak pressure
+    peak = paper_run["oil_pressure_A2"].max()
+    assert np.max(np.abs(paper_run["oil_pressure_A2"] - paper_run["oil_pressure_B2"])) < 10 * 1e-6 * peak
 
 
 def test_trigger_positions_exact_from_event_location():

@@ -88,6 +88,8 @@ def pack(pset) -> np.ndarray:
         acc_min_frac=pset["accumulator.minimum_gas_fraction"],
         rv_on=1.0 if pset["relief_valve.enabled"] else 0.0, p_rv=pset["relief_valve.cracking_pressure"],
         K_rv=pset["relief_valve.gain"], eps_rv=pset["relief_valve.smoothing_pressure"],
+        mk_on=1.0 if pset["line.makeup_valve"] else 0.0,
+        A_mk=math.pi * pset["line.makeup_valve_diameter"] ** 2 / 4.0,
         mode_direction=1.0, mode_previous=1.0, mode_switch_time=-1e9, mode_pending=0.0,
     )
     return np.array([float(v[name]) for name in layout.PARAMETERS])

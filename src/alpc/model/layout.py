@@ -60,6 +60,7 @@ QUADRATURES = (
     Slot("motor_oil_volume", "m^3", 1e-3, "oil through the motor including leakage"),
     Slot("motor_leakage_volume", "m^3", 1e-3, "motor internal plus external leakage"),
     Slot("relief_oil_volume", "m^3", 1e-3, "oil through the relief valve"),
+    Slot("makeup_oil_volume", "m^3", 1e-3, "oil through the make-up valve from the tank into the line"),
     Slot("hydraulic_work", "J", 1e4, "D_m p_u omega integrated: work of the oil on the motor"),
     Slot("load_work", "J", 1e4, "work delivered to the load: (D_m p_u - T_fm) omega"),
     Slot("supply_air_exergy", "J", 1e4, "q_regulator R T_a ln(p_set/p_atm) integrated (isothermal air energy)"),
@@ -86,6 +87,7 @@ SIGNALS = (
     Slot("delivery_flow_B2", "m^3/s", 1e-4, "delivery check-valve + orifice flow out of B2"),
     Slot("delivery_flow", "m^3/s", 1e-4, "total convertor delivery into the HP line"),
     Slot("relief_flow", "m^3/s", 1e-4, "relief valve flow to tank"),
+    Slot("makeup_flow", "m^3/s", 1e-4, "make-up (anti-cavitation) valve flow from the tank into the line"),
     Slot("accumulator_flow", "m^3/s", 1e-4, "flow into the accumulator"),
     Slot("accumulator_gas_pressure", "Pa", 1e6, "accumulator gas pressure, gauge"),
     Slot("motor_flow", "m^3/s", 1e-4, "flow through the motor including leakage"),
@@ -116,7 +118,7 @@ PARAMETERS = (
     "D_m", "C_im", "C_em", "T_sm", "T_cm", "w_s", "w_c",
     "J", "B", "G", "T_L",
     "acc_on", "p_0", "V_a0", "n_p", "G_a", "k_hs", "acc_min_frac",
-    "rv_on", "p_rv", "K_rv", "eps_rv",
+    "rv_on", "p_rv", "K_rv", "eps_rv", "mk_on", "A_mk",
     # mode slots: written by the solver at events, read by the model
     "mode_direction", "mode_previous", "mode_switch_time", "mode_pending",
 )

@@ -152,9 +152,12 @@ def evaluate(t, y, P, dy, qd, sig):
     leak_m = (P[L.K_C_IM] + P[L.K_C_EM]) * pu
     q_motor = D_m * w + leak_m
     q_rv = P[L.K_RV_ON] * P[L.K_K_RV] * softplus(pu - P[L.K_P_RV], P[L.K_EPS_RV])
+    q_mk = 0.0  # anti-cavitation check valve from the tank (MODEL.md 3.7 option)
+    if P[L.K_MK_ON] > 0.5:
+        q_mk = check_valve_flow(-pu, P[L.K_A_MK], P[L.K_P_CR_S], C_d, rho, dp_open, dp_lam, leak)
     p_gas = _accumulator(y[L.VACC], P) if P[L.K_ACC_ON] > 0.5 else 0.0
     q_acc = P[L.K_ACC_ON] * P[L.K_G_A] * (pu - p_gas)
-    dy[L.PU] = guarded_bulk_modulus(pu, beta, p_g, p_atm, p_floor) / P[L.K_V_U] * (delivery - q_motor - q_rv - q_acc)
+    dy[L.PU] = guarded_bulk_modulus(pu, beta, p_g, p_atm, p_floor) / P[L.K_V_U] * (delivery + q_mk - q_motor - q_rv - q_acc)
     dy[L.VACC] = q_acc
     w_c = P[L.K_W_C]
     T_fm = stribeck_tanh_friction(w, P[L.K_T_SM], P[L.K_T_CM], 0.0, P[L.K_W_S], w_c)
@@ -189,6 +192,7 @@ def evaluate(t, y, P, dy, qd, sig):
     qd[L.Q_MOTOR_OIL_VOLUME] = q_motor
     qd[L.Q_MOTOR_LEAKAGE_VOLUME] = leak_m
     qd[L.Q_RELIEF_OIL_VOLUME] = q_rv
+    qd[L.Q_MAKEUP_OIL_VOLUME] = q_mk
     qd[L.Q_HYDRAULIC_WORK] = torque * w
     qd[L.Q_LOAD_WORK] = (torque - T_fm) * w
     qd[L.Q_SUPPLY_AIR_EXERGY] = exergy
@@ -202,6 +206,7 @@ def evaluate(t, y, P, dy, qd, sig):
     sig[L.O_AIR_MASS_FLOW_2] = mdot2
     sig[L.O_DELIVERY_FLOW] = delivery
     sig[L.O_RELIEF_FLOW] = q_rv
+    sig[L.O_MAKEUP_FLOW] = q_mk
     sig[L.O_ACCUMULATOR_FLOW] = q_acc
     sig[L.O_ACCUMULATOR_GAS_PRESSURE] = p_gas
     sig[L.O_MOTOR_FLOW] = q_motor

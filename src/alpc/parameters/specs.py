@@ -159,6 +159,10 @@ SPECS: tuple[ParameterSpec, ...] = (
     _p("check_valve.leakage_area_fraction", "A_leak/A_max", "", "", "closed-valve leakage area fraction",
        low=0.0, high=1.0, high_inclusive=False),
     _p("line.volume", "V_u", "m^3", "L", "high-pressure line plus motor chamber volume", **POS),
+    _p("line.makeup_valve", "", "", "", "anti-cavitation (make-up) check valve from the tank into the HP line",
+       kind="bool"),
+    _p("line.makeup_valve_diameter", "d_mk", "m", "mm", "make-up valve port diameter (cracks at "
+       "check_valve.cracking_pressure_suction)", **POS),
     # motor and load
     _p("motor.displacement", "D_rev", "m^3", "cm^3/rev", "motor displacement per revolution", **POS,
        needs_angle=True),
