@@ -22,17 +22,9 @@ _COMMAND_MODULES = ("alpc.cli_sweep", "alpc.cli_study", "alpc.cli_data")
 def _time_value(text: str, option: str) -> float:
     """'20s', '500 ms', '20' (seconds) -> seconds."""
     from alpc.errors import ScenarioError
-    from alpc.parameters.units import registry
+    from alpc.parameters.units import to_seconds
 
-    try:
-        q = registry().Quantity(text.strip())
-        if not hasattr(q, "to"):
-            q = registry().Quantity(float(q), "s")
-        if q.dimensionless:
-            q = registry().Quantity(q.magnitude, "s")
-        return float(q.to("s").magnitude)
-    except Exception:
-        raise ScenarioError(f"{option} {text!r} must be a time such as 20s or 500ms") from None
+    return to_seconds(text, option, ScenarioError)
 
 
 def _float(text: str, option: str) -> float:

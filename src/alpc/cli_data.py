@@ -9,9 +9,10 @@ from alpc.errors import DataError, ParameterError
 
 
 def _time(text, option):
-    from alpc.cli import _time_value
+    from alpc.errors import ScenarioError
+    from alpc.parameters.units import to_seconds
 
-    return _time_value(text, option)
+    return to_seconds(text, option, ScenarioError)
 
 
 def _pairs(items, option):

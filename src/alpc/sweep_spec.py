@@ -200,15 +200,9 @@ def lhs_designs(ranges, samples: int, seed: int = DEFAULT_SEED) -> list[dict[str
 
 
 def _seconds(raw, where: str) -> float:
-    from alpc.parameters.units import registry
+    from alpc.parameters.units import to_seconds
 
-    if isinstance(raw, (int, float)) and not isinstance(raw, bool):
-        return float(raw)
-    try:
-        quantity = registry().Quantity(str(raw).strip())
-        return float(quantity.to("s").magnitude)
-    except Exception:
-        raise ScenarioError(f"{where} = {raw!r} must be a time such as \"30 s\"") from None
+    return to_seconds(raw, f"{where} =", ScenarioError)
 
 
 def parse_scenario(table, origin: str, duration: float | None = None) -> Scenario:

@@ -89,3 +89,17 @@ def format_quantity(value: float, spec) -> str:
         return value
     shown = from_si(value, spec)
     return f"{shown:.10g} {spec.display_unit}".strip() if spec.display_unit else f"{shown:.10g}"
+
+
+def to_seconds(value, label: str, error=ParameterError) -> float:
+    """A time given as ``"20 s"``, ``"500ms"``, ``"20"`` or a number (seconds) -> seconds.
+    ``label`` names the option or key in the message; ``error`` is the exception raised."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    try:
+        quantity = registry().Quantity(str(value).strip())
+        if not hasattr(quantity, "to") or quantity.dimensionless:  # a bare number: seconds
+            return float(getattr(quantity, "magnitude", quantity))
+        return float(quantity.to("s").magnitude)
+    except Exception:
+        raise error(f"{label} {value!r} must be a time such as 20 s or 500 ms") from None
