@@ -5,7 +5,7 @@ first simulation runs; a problem is an AlpcError, which the CLI prints as one li
 """
 from __future__ import annotations
 
-from alpc.errors import DataError, ParameterError
+from alpc.errors import DataError
 
 
 def _time(text, option):
@@ -16,13 +16,9 @@ def _time(text, option):
 
 
 def _pairs(items, option):
-    out = {}
-    for item in items or []:
-        name, sep, value = item.partition("=")
-        if not sep or not name.strip() or not value.strip():
-            raise ParameterError(f"{option} {item!r} must look like NAME=VALUE")
-        out[name.strip()] = value.strip()
-    return out
+    from alpc.parameters import parse_assignment
+
+    return dict(parse_assignment(item, option) for item in items or [])
 
 
 def _signal(name, option):

@@ -288,9 +288,11 @@ def load_parameter_set(name_or_path: str | Path = "paper", _seen: tuple = ()) ->
     return _from_data(_read_toml(path, str(path)), str(path), path.stem, _seen)
 
 
-def parse_assignment(text: str) -> tuple[str, str]:
-    """``"converter.stroke=1100mm"`` -> ``("converter.stroke", "1100mm")`` for ``--set``."""
+def parse_assignment(text: str, option: str = "--set") -> tuple[str, str]:
+    """``"converter.stroke=1100mm"`` -> ``("converter.stroke", "1100mm")`` for ``--set`` and the
+    other NAME=VALUE options."""
     name, sep, value = text.partition("=")
     if not sep or not name.strip() or not value.strip():
-        raise ParameterError(f"--set {text!r} must look like NAME=VALUE, e.g. converter.stroke=1100mm")
+        example = " e.g. converter.stroke=1100mm" if option == "--set" else ""
+        raise ParameterError(f"{option} {text!r} must look like NAME=VALUE{',' if example else ''}{example}")
     return name.strip(), value.strip()
