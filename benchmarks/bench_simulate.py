@@ -25,9 +25,9 @@ def main():
     args = parser.parse_args()
 
     started = time.perf_counter()
-    from alpc import metrics
+    from alpc.analysis import metrics
     from alpc.parameters import load_parameter_set
-    from alpc.reference import simulate_reference
+    from alpc.model.reference import simulate_reference
     from alpc.simulation import simulate
 
     pset = load_parameter_set(args.params)

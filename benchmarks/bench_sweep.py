@@ -4,11 +4,11 @@
 
 Designs: ``--designs`` points (seed 1) over converter.stroke 500-1500 mm, converter.area_ratio
 5-12, hydraulics.orifice_diameter 2-4 mm and supply.pressure 0.5-0.7 MPa, each simulated for
-``--duration`` s. ``seconds_1`` is :func:`alpc.sweep.run_designs` with ``workers=1`` (in process),
+``--duration`` s. ``seconds_1`` is :func:`alpc.studies.runner.run_designs` with ``workers=1`` (in process),
 ``seconds_2`` with ``workers=2`` (a local process pool), both after the model is loaded once.
 
 The machine's own 2-process capacity is measured on a fixed compiled workload: the per-design
-function (:func:`alpc.sweep.evaluate_design`, simulation plus metrics) on a fixed batch of the
+function (:func:`alpc.studies.runner.evaluate_design`, simulation plus metrics) on a fixed batch of the
 first ``--capacity-designs`` (4) designs, run twice in this process, then once in each of 2 forked
 processes that start together at a barrier. No pool, no store, no queue: plain processes. On a
 machine whose two vCPUs share one core for compiled floating-point work
@@ -36,7 +36,7 @@ import time
 
 
 def _evaluate(designs, scenario, times):
-    from alpc.sweep import DesignTask, evaluate_design
+    from alpc.studies.runner import DesignTask, evaluate_design
 
     def work():
         for _ in range(times):
@@ -104,8 +104,8 @@ def main():
 
     from alpc.parameters import load_parameter_set
     from alpc.simulation import Scenario
-    from alpc.sweep import prepare_designs, run_designs, warm_up
-    from alpc.sweep_spec import ParameterRange, lhs_designs
+    from alpc.studies.runner import prepare_designs, run_designs, warm_up
+    from alpc.studies.spec import ParameterRange, lhs_designs
 
     ranges = [ParameterRange("converter.stroke", 0.5, 1.5), ParameterRange("converter.area_ratio", 5.0, 12.0),
               ParameterRange("hydraulics.orifice_diameter", 2e-3, 4e-3), ParameterRange("supply.pressure", 5e5, 7e5)]

@@ -13,12 +13,12 @@ import sys
 from pathlib import Path
 
 import alpc
-from alpc.calibration import calibrate, resolve_free_parameters
-from alpc.calibration_report import write_calibration
+from alpc.measured.calibration import calibrate, resolve_free_parameters
+from alpc.measured.calibration_report import write_calibration
 from alpc.data import synthetic_data_path
 from alpc.data.make_synthetic import TRUTH
-from alpc.measurements import read_measurements
-from alpc.validation import SensorModel, validate, write_comparison
+from alpc.measured.records import read_measurements
+from alpc.measured.validation import SensorModel, validate, write_comparison
 
 FREE = ["load.damping", "hydraulics.orifice_discharge_coefficient", "friction.coulomb"]
 

@@ -7,7 +7,7 @@ The public API::
     result = alpc.simulate(pset, duration=30.0)
     result.summary()["mean_torque_Nm"], result.to_dataframe(), result.plot("overview.png")
 """
-__version__ = "0.1.0"
+from alpc.version import __version__  # noqa: E402,F401
 
 from alpc._numba_cache import refresh_stale_caches  # noqa: E402
 

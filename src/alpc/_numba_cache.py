@@ -26,7 +26,7 @@ def _stamp_paths() -> list[Path]:
 
 
 def _compiled_sources() -> list[Path]:
-    return sorted([*_ROOT.glob("physics/*.py"), *_ROOT.glob("model/*.py"), _ROOT / "_callbacks.py",
+    return sorted([*_ROOT.glob("physics/*.py"), *_ROOT.glob("model/*.py"), *_ROOT.glob("solver/*.py"),
                    _ROOT / "simulation.py"])
 
 

@@ -2,21 +2,7 @@
 return what they drew, read labels and units from the result, and never call ``show()``."""
 from __future__ import annotations
 
-
-def _pyplot():
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "cairo") and not _has_display():
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _has_display() -> bool:
-    import os
-
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+from alpc.io.figures import pyplot as _pyplot
 
 
 def plot_signals(result, names, ax=None, label_prefix=""):

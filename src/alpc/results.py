@@ -12,10 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from alpc import metrics
 
-LPM_PER_M3S = 6e4  # (m^3/s) -> (L/min)
-RPM_PER_RADS = 60.0 / (2.0 * math.pi)  # (rad/s) -> (r/min)
+from alpc.parameters.units import LPM_PER_M3S, RPM_PER_RADS
 
 # SI unit -> (display unit, factor); pressures get their reference from the signal name
 _BY_UNIT = {"N*m": ("N m", 1.0), "m": ("mm", 1e3), "m^3/s": ("L/min", LPM_PER_M3S), "rad/s": ("r/min", RPM_PER_RADS), "kg": ("g", 1e3),
@@ -81,6 +79,8 @@ class Result:
 
     def summary(self) -> dict[str, Any]:
         """Per-cycle averages and variances (MODEL.md 4), counts, peaks, air use, solver data."""
+        from alpc.analysis.summary import summarize
+
         return summarize(self)
 
     def plot(self, path=None):
@@ -88,54 +88,3 @@ class Result:
         from alpc.plotting import plot_overview
 
         return plot_overview(self, path=path)
-
-
-_SUMMARY_TAGS = {"torque": "Nm", "speed": "rpm", "flow": "lpm", "pressure": "MPa"}  # mean_torque_Nm, ...
-
-
-def summarize(result: Result) -> dict[str, Any]:
-    """The summary of ``result``: time-weighted means and population variances over the
-    complete cycles after the first (MODEL.md 4), in display units, with counts and provenance.
-    The statistics are :mod:`alpc.design_metrics`' (one implementation for runs and sweeps)."""
-    from alpc import design_metrics as dm
-
-    rev = dm.reversals(result)
-    counts = metrics.count_strokes_and_cycles(rev, float(result.t[-1])) if rev else None
-    out: dict[str, Any] = {
-        "strokes": counts.strokes if counts else 0,
-        "cycles": counts.cycles if counts else 0,
-        "reversal_times_s": [round(r, 6) for r in rev],
-    }
-    windows = dm.window_cycles(result)
-    if windows:
-        out["metric_window_s"] = [windows[0][0], windows[-1][1]]
-        out["metric_cycles"] = len(windows)
-        out["cycle_period_s"] = float(np.mean([b - a for a, b in windows]))
-        for s in dm.SIGNALS:
-            whole, per_cycle = dm.window_statistics(result, s.key), dm.cycle_statistics(result, s.key)
-            out[f"mean_{s.key}_{_SUMMARY_TAGS[s.key]}"] = whole["mean"]
-            out[f"variance_{s.key}"] = whole["variance"]
-            out[f"cycle_means_{s.key}"] = per_cycle["mean"]
-            out[f"cycle_variances_{s.key}"] = per_cycle["variance"]
-        out["peak_pressure_MPa"] = dm.window_statistics(result, "pressure")["max"]
-        out["air_mass_per_cycle_kg"] = dm.air_mass_per_cycle(result)
-        out["efficiency_shaft_over_air_exergy"] = dm.efficiency_load_over_air_exergy(result)
-    else:
-        out["note"] = (f"no complete working cycle after the first one: {len(rev)} valve reversals in "
-                       f"{result.t[-1]:g} s; averages need at least 5 (simulate longer, e.g. --duration 30s)")
-        for key, tag in _SUMMARY_TAGS.items():
-            out[f"mean_{key}_{tag}"] = None
-            out[f"variance_{key}"] = None
-        out["peak_pressure_MPa"] = None
-        out["cycle_period_s"] = None
-    out["peak_pressure_whole_run_MPa"] = float(result.signals["delivery_pressure"].max() * 1e-6)
-    out["air_mass_used_kg"] = result.quadratures["regulator_air_mass"]
-    out["variance_units"] = {"torque": "(N*m)^2", "speed": "(r/min)^2", "flow": "(L/min)^2",
-                             "pressure": "MPa^2"}
-    out["solver"] = dict(result.statistics)
-    out["scenario"] = result.scenario.to_dict()
-    out["parameter_set"] = result.parameters.name
-    out["parameter_source"] = dict(result.parameters.source)
-    out["parameters"] = result.parameters.to_dict()
-    out["alpc_version"] = result.version
-    return out

@@ -8,7 +8,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
-from alpc import __version__
+from alpc.version import __version__
 from alpc.errors import ScenarioError
 from alpc.model import layout as L
 from alpc.model.derived import initial_state, pack

@@ -1,4 +1,4 @@
-"""Calibration by weighted least squares (alpc.calibration), end to end on synthetic records.
+"""Calibration by weighted least squares (alpc.measured.calibration), end to end on synthetic records.
 
 Oracles: records simulated with known parameter values (the truth) and read through noisy,
 quantising sensors; the fit must find the truth from a start 40-45 % off. Tolerances are stated
@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from alpc.calibration import calibrate, resolve_free_parameters
-from alpc.calibration_report import write_calibration
+from alpc.measured.calibration import calibrate, resolve_free_parameters
+from alpc.measured.calibration_report import write_calibration
 from alpc.data.make_synthetic import make, sensor_model
 from alpc.errors import ParameterError
-from alpc.measurements import read_measurements
+from alpc.measured.records import read_measurements
 from alpc.parameters import load_parameter_set
 
 TRUTH = {"load.damping": 0.0095, "friction.coulomb": 120.0}  # SI; paper-experiment has 0.008 and 100

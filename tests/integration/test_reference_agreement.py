@@ -1,6 +1,6 @@
 """The fast path (numba + CVODE) against the independent readable reference (numpy + scipy BDF).
 
-Oracle: alpc.reference, written separately from MODEL.md. Tolerances: per-cycle means of torque,
+Oracle: alpc.model.reference, written separately from MODEL.md. Tolerances: per-cycle means of torque,
 speed and flow within 0.5 %; reversal times within 2 ms; torque and speed time series within
 2 % NRMSE (normalised by the range), which allows the small phase drift that accumulates from
 slightly different event times.
@@ -8,8 +8,8 @@ slightly different event times.
 import numpy as np
 import pytest
 
-from alpc import metrics
-from alpc.reference import simulate_reference
+from alpc.analysis import metrics
+from alpc.model.reference import simulate_reference
 
 
 @pytest.mark.parametrize("name, duration", [("paper", 30.0), ("paper-experiment", 20.0)])

@@ -1,4 +1,4 @@
-"""Physics checks of the readable reference model, alpc.reference (MODEL.md 7.4).
+"""Physics checks of the readable reference model, alpc.model.reference (MODEL.md 7.4).
 
 Each test names its oracle and its tolerance. Together they run in a few seconds.
 """
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from alpc.parameters import load_parameter_set
-from alpc.reference import simulate_reference
+from alpc.model.reference import simulate_reference
 
 
 @pytest.fixture(scope="module")

@@ -6,11 +6,11 @@ import pandas as pd
 import pytest
 
 from alpc import cli
-from alpc.design_metrics import column_name
+from alpc.analysis.design_metrics import column_name
 from alpc.errors import ParameterError, ScenarioError
 from alpc.simulation import simulate
-from alpc.studies import STUDIES, StudyResult, parse_values
-from alpc.study_report import verdict_area_ratio, verdict_input_pressure, verdict_stroke
+from alpc.studies.paper import STUDIES, StudyResult, parse_values
+from alpc.studies.paper_report import verdict_area_ratio, verdict_input_pressure, verdict_stroke
 
 
 def test_parse_values_units_and_ranges():
@@ -28,7 +28,7 @@ def test_parse_values_units_and_ranges():
 
 
 def _fake(key, x, **columns):
-    from alpc.sweep import parameter_column
+    from alpc.studies.runner import parameter_column
 
     table = pd.DataFrame({parameter_column(STUDIES[key].parameter): x, "status": "ok",
                           **{column_name(k): v for k, v in columns.items()}})

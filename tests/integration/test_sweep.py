@@ -20,9 +20,9 @@ import pytest
 from alpc import cli
 from alpc.errors import ParameterError, ScenarioError
 from alpc.simulation import Scenario
-from alpc.sweep import prepare_designs, run_designs
-from alpc.sweep_spec import parse_sweep_spec, read_sweep_spec
-from alpc.sweep_store import read_store
+from alpc.studies.runner import prepare_designs, run_designs
+from alpc.studies.spec import parse_sweep_spec, read_sweep_spec
+from alpc.studies.store import read_store
 
 ROOT = Path(__file__).resolve().parents[2]
 SHORT = Scenario(duration=15.0, max_steps=1000)  # 15 s: two cycles at <= 1000 mm stroke
@@ -233,7 +233,7 @@ def test_store_refuses_reuse_and_resume_reruns_nothing(tmp_path, serial_table):
     """Oracle: a finished store resumed runs nothing and gives the same table (exact, read back from
     sweep.parquet and sweep.csv); without --resume, for another sweep, or while another sweep
     holds the folder, it is refused."""
-    from alpc.sweep_store import SweepStore, _lock
+    from alpc.studies.store import SweepStore, _lock
 
     out = tmp_path / "out"
     SweepStore(out, "a sweep that never ran a design", 9, resume=False).close()  # an empty store is no obstacle

@@ -1,4 +1,4 @@
-"""Tests of alpc.design_metrics on hand-built results with known answers.
+"""Tests of alpc.analysis.design_metrics on hand-built results with known answers.
 
 The synthetic result has reversals at 1, 2, ..., 9 s (8 strokes, 4 cycles; the window is the three
 cycles [3, 5], [5, 7], [7, 9] s) and samples every 1 ms, so every reversal and every vertex of the
@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from alpc import design_metrics as dm
+from alpc.analysis import design_metrics as dm
 from alpc.results import Result
 
 RPM = 60.0 / (2.0 * math.pi)
@@ -185,7 +185,7 @@ def test_metric_table_is_declared_once():
 
 
 def test_real_run_agrees_with_summary():
-    """Oracle: alpc.results.summarize (an independent use of alpc.metrics on the same window).
+    """Oracle: alpc.analysis.summary.summarize (an independent use of alpc.analysis.metrics on the same window).
     Tolerance: the same arithmetic, 1e-12 relative."""
     from alpc.simulation import simulate
 

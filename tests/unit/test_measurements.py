@@ -1,4 +1,4 @@
-"""Reading measured CSV files (alpc.measurements).
+"""Reading measured CSV files (alpc.measured.records).
 
 Oracles: hand conversions of the units (1 L/min = 1/60000 m^3/s, 60 r/min = 2*pi rad/s, gauge =
 absolute - p_atm), hashlib for the file hash, and for every bad input the issue's contract: a
@@ -13,7 +13,7 @@ import pytest
 
 from alpc.data import synthetic_data_path
 from alpc.errors import DataError
-from alpc.measurements import parse_header, read_mapping, read_measurements, signal_for_name
+from alpc.measured.records import parse_header, read_mapping, read_measurements, signal_for_name
 
 EXACT = 1e-12
 

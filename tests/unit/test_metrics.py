@@ -1,4 +1,4 @@
-"""Tests of alpc.metrics on synthetic signals with known answers.
+"""Tests of alpc.analysis.metrics on synthetic signals with known answers.
 
 Each test states its oracle (analytic value or known construction) and its tolerance.
 """
@@ -8,8 +8,8 @@ import doctest
 import numpy as np
 import pytest
 
-from alpc import metrics
-from alpc.metrics import (
+from alpc.analysis import metrics
+from alpc.analysis.metrics import (
     count_strokes_and_cycles,
     cycle_statistics,
     cycle_windows,

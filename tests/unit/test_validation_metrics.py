@@ -1,4 +1,4 @@
-"""Fit metrics, sensor models, alignment and reports of alpc.validation.
+"""Fit metrics, sensor models, alignment and reports of alpc.measured.validation.
 
 Each test names its oracle: closed-form metrics of constructed errors, the analytic response of a
 first-order lag to a ramp, exact encoder counts, and time offsets put in by construction.
@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from alpc.errors import DataError
-from alpc.measurements import Measurement
+from alpc.measured.records import Measurement
 from alpc.results import Result
 from alpc.simulation import Scenario, simulate
-from alpc.validation import (SensorModel, SimulatedSensors, compare, detect_stroke_events, estimate_offset_events,
+from alpc.measured.validation import (SensorModel, SimulatedSensors, compare, detect_stroke_events, estimate_offset_events,
                              estimate_offset_xcorr, first_order_lag, fit_metrics)
 from alpc.io.report import render_html, render_markdown
 

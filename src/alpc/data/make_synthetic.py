@@ -1,6 +1,6 @@
 """Make the SYNTHETIC demonstration record ``paper_experiment_synthetic.csv``: the model itself
 (set ``paper-experiment`` with the "rig" values in :data:`TRUTH`), read through the sensor
-models of :mod:`alpc.validation` (flow-sensor lag, encoder pulse counting, noise), seeded.
+models of :mod:`alpc.measured.validation` (flow-sensor lag, encoder pulse counting, noise), seeded.
 
     python -m alpc.data.make_synthetic [output.csv]
 """
@@ -26,7 +26,7 @@ COLUMNS = (("flow [L/min]", "motor_flow", 6e4, 2), ("speed [r/min]", "motor_spee
 
 
 def sensor_model():
-    from alpc.validation import SensorModel
+    from alpc.measured.validation import SensorModel
 
     return SensorModel(encoder_pulses=ENCODER_PULSES, encoder_gate=ENCODER_GATE, flow_time_constant=FLOW_LAG,
                        noise=NOISE, seed=SEED)
@@ -36,10 +36,10 @@ def make(path, truth=None, time_offset=TIME_OFFSET, duration=DURATION, step=STEP
          base="paper-experiment") -> Path:
     """Simulate ``base`` with ``truth``, read it through ``sensor`` at the record's sample times
     and write the CSV (with '#' header lines that say it is synthetic)."""
-    from alpc import __version__
+    from alpc.version import __version__
     from alpc.parameters import load_parameter_set
     from alpc.simulation import Scenario, simulate
-    from alpc.validation import SimulatedSensors
+    from alpc.measured.validation import SimulatedSensors
 
     truth = TRUTH if truth is None else truth
     sensor = sensor or sensor_model()

@@ -73,7 +73,7 @@ def render_html(blocks, title: str) -> str:
 def figure_png(fig) -> bytes:
     import io
 
-    from alpc.plotting import _pyplot
+    from alpc.io.figures import pyplot as _pyplot
 
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=100)

@@ -27,7 +27,8 @@ def builtin_set_names() -> list[str]:
     return sorted(p.stem for p in SETS_DIR.glob("*.toml"))
 
 
-def _suggest(name: str) -> str:
+def suggest_parameter(name: str) -> str:
+    """"; did you mean ..." for an unknown parameter name, or "" when nothing is close."""
     close = difflib.get_close_matches(name, list(SPECS_BY_NAME), n=3, cutoff=0.6)
     if not close:  # try the last part alone ("stroke" -> "converter.stroke")
         tail = name.rsplit(".", 1)[-1]
@@ -37,7 +38,7 @@ def _suggest(name: str) -> str:
 
 def _unknown(name: str, origin: str) -> ParameterError:
     where = f" (from {origin})" if origin else ""
-    return ParameterError(f"unknown parameter {name!r}{where}{_suggest(name)}")
+    return ParameterError(f"unknown parameter {name!r}{where}{suggest_parameter(name)}")
 
 
 def _convert(spec: ParameterSpec, raw: Any, origin: str, numbers_are_si: bool):

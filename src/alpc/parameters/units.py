@@ -7,6 +7,7 @@ cm^3/rev.
 from __future__ import annotations
 
 import functools
+import math
 import re
 
 from alpc.errors import ParameterError
@@ -24,6 +25,9 @@ def registry():
     ureg.define("r = revolution")
     return ureg
 
+
+LPM_PER_M3S = 6e4  # (m^3/s) -> (L/min)
+RPM_PER_RADS = 60.0 / (2.0 * math.pi)  # (rad/s) -> (r/min)
 
 def to_si(text_or_number, spec, origin: str) -> float:
     """Convert a parameter value (string with units or bare number) to the SI float of ``spec``.

@@ -1,9 +1,11 @@
 """``alpc sweep SPEC.toml``: a grid, Latin hypercube or list of designs, locally or on Dask.
 
-A thin shell over :func:`alpc.sweep_spec.read_sweep_spec` and :func:`alpc.sweep.run_designs`.
+A thin shell over :func:`alpc.studies.spec.read_sweep_spec` and :func:`alpc.studies.runner.run_designs`.
 Bad input (spec, options) is rejected before any run with one line and exit code 2.
 """
 from __future__ import annotations
+
+from alpc.cli.options import time_value
 
 import shutil
 import sys
@@ -41,12 +43,11 @@ def _count(text, option: str) -> int | None:
 
 
 def cmd_sweep(args) -> int:
-    from alpc.cli import _time_value
-    from alpc.sweep import prepare_designs, run_designs
-    from alpc.sweep_spec import read_sweep_spec
+    from alpc.studies.runner import prepare_designs, run_designs
+    from alpc.studies.spec import read_sweep_spec
 
     workers, dask_local = _count(args.workers, "--workers"), _count(args.dask_local, "--dask-local")
-    duration = None if args.duration is None else _time_value(args.duration, "--duration")
+    duration = None if args.duration is None else time_value(args.duration, "--duration")
     spec = read_sweep_spec(args.spec, duration=duration)
     how = f"{spec.method}" + (f", {spec.samples} samples, seed {spec.seed}" if spec.method == "lhs" else "")
     names = ", ".join(r.name for r in spec.parameters)
@@ -65,7 +66,7 @@ def cmd_sweep(args) -> int:
     except (ParameterError, ScenarioError) as exc:
         raise type(exc)(f"{spec.origin}: {exc}") from None
     except KeyboardInterrupt:
-        from alpc.sweep_store import read_store
+        from alpc.studies.store import read_store
 
         done = len(read_store(args.out))
         print(f"alpc sweep: interrupted; {done} of {len(spec.designs)} designs are stored in {args.out}: "

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from alpc._sundials import FLAG_TEXT
+from alpc.solver.sundials import FLAG_TEXT
 from alpc.errors import SolverError
 from alpc.model import layout as L
 
@@ -58,7 +58,8 @@ class _Cvode:
     """One CVODE instance over a given buffer; frees its C memory on close."""
 
     def __init__(self, y0, buffer, rtol, atol, max_steps, first_step):
-        from alpc import _callbacks, _sundials
+        from alpc.solver import callbacks as _callbacks
+        from alpc.solver import sundials as _sundials
 
         self.libs = libs = _sundials.libraries()
         self.cv = libs["cvode"]
@@ -136,7 +137,7 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     ``atol_scale`` times each state's scale (layout.STATES) is its absolute tolerance, so one
     number means the same relative precision for pressures in Pa and positions in m.
     """
-    from alpc._callbacks import N_BUFFER
+    from alpc.solver.callbacks import N_BUFFER
 
     buffer = np.zeros(N_BUFFER)
     buffer[:L.N_PARAMS] = packed_parameters
@@ -152,7 +153,7 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     Y[0] = y0
     direction[0], previous[0], switched[0] = P[L.K_MODE_DIRECTION], P[L.K_MODE_PREVIOUS], P[L.K_MODE_SWITCH_TIME]
     out = SolverOutput(t_out, Y, direction, previous, switched)
-    from alpc._callbacks import advance
+    from alpc.solver.callbacks import advance
 
     t_return = np.zeros(1)
     k = 1

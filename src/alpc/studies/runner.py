@@ -4,7 +4,7 @@
 each to :func:`evaluate_design`, the one per-design function of every path: in-process
 (``workers=1``), a local ``ProcessPoolExecutor``, or Dask workers. A run that fails becomes a row
 with status 'failed' and its error; the sweep goes on. With ``out_dir``, every finished row is
-committed to the store (:mod:`alpc.sweep_store`) at once, so ``resume=True`` continues an
+committed to the store (:mod:`alpc.studies.store`) at once, so ``resume=True`` continues an
 interrupted sweep without repeating or losing a point; the final table is written as sweep.csv
 and sweep.parquet. docs/sweeps.md has the table's columns, the metrics and the Dask set-up.
 
@@ -29,8 +29,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence
 
-from alpc import __version__
-from alpc.design_metrics import METRICS, column_name, design_metrics
+from alpc.version import __version__
+from alpc.analysis.design_metrics import METRICS, column_name, design_metrics
 from alpc.errors import ParameterError, ScenarioError, SolverError
 from alpc.parameters import SPECS_BY_NAME, ParameterSet, load_parameter_set
 from alpc.parameters.units import format_quantity
@@ -189,19 +189,19 @@ def _run_local(pending, scenario, workers: int) -> Iterator[tuple[Design, dict]]
 
 
 def _worker_version() -> str:
-    import alpc
+    from alpc.version import __version__ as version
 
-    return alpc.__version__
+    return version
 
 
 def _warm_up_plugin():
     """A Dask worker plugin that warms each worker as it joins (defined here so that importing
-    alpc.sweep does not import distributed; cloudpickle sends the class by value)."""
+    alpc.studies.runner does not import distributed; cloudpickle sends the class by value)."""
     from distributed.diagnostics.plugin import WorkerPlugin
 
     class AlpcWarmUp(WorkerPlugin):
         def setup(self, worker):
-            from alpc.sweep import warm_up as warm
+            from alpc.studies.runner import warm_up as warm
 
             warm()
 
@@ -279,7 +279,7 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
                 out_dir=None, resume: bool = False, progress: bool = True):
     """Run ``designs`` (dicts {parameter name: SI float or quantity string}) on ``base`` and return
     one tidy row per design (pandas DataFrame, spec order): design_id, each swept parameter [SI],
-    every metric of :data:`alpc.design_metrics.METRICS`, status ('ok'/'failed'), message, wall_s [s].
+    every metric of :data:`alpc.analysis.design_metrics.METRICS`, status ('ok'/'failed'), message, wall_s [s].
 
     ``workers`` local processes (default: all cores; 1 runs in this process); ``scheduler`` (a
     Dask address) or ``dask_local`` (start a local Dask cluster of that many workers) run on
@@ -298,7 +298,7 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
     started = time.perf_counter()
     store, runs = None, iter(())
     if out_dir is not None:
-        from alpc.sweep_store import SweepStore
+        from alpc.studies.store import SweepStore
 
         store = SweepStore(out_dir, sweep_fingerprint(base, prepared, scenario), len(prepared), resume)
     try:
@@ -342,7 +342,7 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
 
 def _write_tables(frame, out: Path, base: ParameterSet, scenario: Scenario, names) -> None:
     from alpc.io.outputs import write_json
-    from alpc.sweep_store import replace_file
+    from alpc.studies.store import replace_file
 
     replace_file(out / "sweep.csv", lambda p: frame.to_csv(p, index=False))
     replace_file(out / "sweep.parquet", lambda p: frame.to_parquet(p, index=False))

@@ -3,7 +3,7 @@
 Each study varies one parameter of the ``paper`` set, the others at the paper's defaults:
 stroke 700/900/1100 mm, area ratio 6/8/10, orifice 2.5/3.0/3.5 mm, input pressure
 0.5/0.6/0.7 MPa (MODEL.md 6.1). ``run_study`` runs the paper's values and a finer grid through
-:func:`alpc.sweep.run_designs` (parallel, optionally on Dask) and keeps the time curves of the
+:func:`alpc.studies.runner.run_designs` (parallel, optionally on Dask) and keeps the time curves of the
 paper's values for the figures. Nothing is tuned per study.
 """
 from __future__ import annotations
@@ -103,7 +103,7 @@ class StudyResult:
     curves: dict = field(default_factory=dict)  # SI value -> Result
 
     def parameter_column(self) -> str:
-        from alpc.sweep import parameter_column
+        from alpc.studies.runner import parameter_column
 
         return parameter_column(self.study.parameter)
 
@@ -114,7 +114,7 @@ def run_study(key: str, values=None, fine: bool = True, base: ParameterSet | str
     """Run study ``key`` on ``values`` (SI; default: the paper's values plus, if ``fine``, the fine
     grid). Time curves are kept for ``curve_values`` (default: the paper's values, or the given
     values when there are at most five)."""
-    from alpc.sweep import run_designs
+    from alpc.studies.runner import run_designs
 
     study = STUDIES[key]
     base = base if isinstance(base, ParameterSet) else load_parameter_set(base)

@@ -27,9 +27,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from alpc import __version__
+from alpc.version import __version__
 from alpc import simulation as _simulation
-from alpc import validation
+from alpc.measured import validation
 from alpc.errors import DataError, ParameterError
 from alpc.parameters import SPECS_BY_NAME, ParameterSet
 from alpc.parameters.units import from_si, to_si

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from alpc import __version__, validation
-from alpc.calibration import OFFSET
+from alpc.version import __version__
+from alpc.measured import validation
+from alpc.measured.calibration import OFFSET
 from alpc.io.report import figure_png, write_report
 
 

@@ -5,14 +5,8 @@ first simulation runs; a problem is an AlpcError, which the CLI prints as one li
 """
 from __future__ import annotations
 
+from alpc.cli.options import load_parameters, time_value
 from alpc.errors import DataError
-
-
-def _time(text, option):
-    from alpc.errors import ScenarioError
-    from alpc.parameters.units import to_seconds
-
-    return to_seconds(text, option, ScenarioError)
 
 
 def _pairs(items, option):
@@ -22,7 +16,7 @@ def _pairs(items, option):
 
 
 def _signal(name, option):
-    from alpc.measurements import MEASURABLE, signal_for_name
+    from alpc.measured.records import MEASURABLE, signal_for_name
 
     signal = signal_for_name(name)
     if signal is None:
@@ -32,8 +26,8 @@ def _signal(name, option):
 
 
 def _sensor(args):
-    from alpc.measurements import unit_converter
-    from alpc.validation import SensorModel
+    from alpc.measured.records import unit_converter
+    from alpc.measured.validation import SensorModel
 
     noise = {}
     for name, text in _pairs(args.noise, "--noise").items():
@@ -56,19 +50,18 @@ def _sensor(args):
         except ValueError:
             raise DataError(f"--encoder-pulses {args.encoder_pulses!r} must be a whole number per revolution") from None
     return SensorModel(encoder_pulses=pulses,
-                       encoder_gate=_time(args.encoder_gate, "--encoder-gate") if args.encoder_gate else None,
-                       flow_time_constant=_time(args.flow_lag, "--flow-lag") if args.flow_lag else 0.0,
-                       pressure_time_constant=_time(args.pressure_lag, "--pressure-lag") if args.pressure_lag else 0.0,
+                       encoder_gate=time_value(args.encoder_gate, "--encoder-gate") if args.encoder_gate else None,
+                       flow_time_constant=time_value(args.flow_lag, "--flow-lag") if args.flow_lag else 0.0,
+                       pressure_time_constant=time_value(args.pressure_lag, "--pressure-lag") if args.pressure_lag else 0.0,
                        noise=noise, seed=args.seed)
 
 
 def _inputs(args):
     """Parameter set, sensor model, measurement and signal list, all checked."""
-    from alpc.cli import _load
-    from alpc.measurements import read_measurements
+    from alpc.measured.records import read_measurements
 
     sensor = _sensor(args)
-    pset = _load(args)
+    pset = load_parameters(args)
     measurement = read_measurements(args.data, mapping=args.mapping, ambient_pressure=pset["ambient.pressure"])
     names = None
     if args.signals:
@@ -79,8 +72,8 @@ def _inputs(args):
     for name in sensor.noise:
         if name not in measurement.signals:
             raise DataError(f"--noise {name}: {args.data} has no such signal")
-    offset = _time(args.offset, "--offset") if args.offset is not None else None
-    max_offset = _time(args.max_offset, "--max-offset")
+    offset = time_value(args.offset, "--offset") if args.offset is not None else None
+    max_offset = time_value(args.max_offset, "--max-offset")
     if not max_offset > 0:
         raise DataError(f"--max-offset {args.max_offset!r} must be > 0")
     return pset, sensor, measurement, names, offset, max_offset
@@ -88,7 +81,7 @@ def _inputs(args):
 
 def _cmd_validate(args) -> int:
     from alpc.io.outputs import staged_output
-    from alpc.validation import validate, write_comparison
+    from alpc.measured.validation import validate, write_comparison
 
     pset, sensor, measurement, names, offset, max_offset = _inputs(args)
     comparison = validate(measurement, pset, sensor, align=args.align, offset=offset, max_offset=max_offset, names=names)
@@ -109,8 +102,8 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_calibrate(args) -> int:
-    from alpc.calibration import calibrate, resolve_free_parameters
-    from alpc.calibration_report import write_calibration
+    from alpc.measured.calibration import calibrate, resolve_free_parameters
+    from alpc.measured.calibration_report import write_calibration
     from alpc.io.outputs import staged_output
 
     pset, sensor, measurement, names, offset, max_offset = _inputs(args)
@@ -124,7 +117,7 @@ def _cmd_calibrate(args) -> int:
             raise DataError(f"--weights {name}={text!r} must be a number") from None
     if any(not w >= 0 for w in weights.values()):
         raise DataError("--weights must be >= 0")
-    smoothing = _time(args.smoothing, "--smoothing")
+    smoothing = time_value(args.smoothing, "--smoothing")
     if not args.max_evaluations >= 1 or not args.stages >= 1:
         raise DataError("--max-evaluations and --stages must be >= 1")
     print(f"alpc calibrate: {measurement.describe()}")

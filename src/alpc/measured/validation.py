@@ -15,7 +15,7 @@ import numpy as np
 
 from scipy.signal import find_peaks, lfilter
 
-from alpc import metrics
+from alpc.analysis import metrics
 from alpc import simulation as _simulation
 from alpc.errors import DataError
 from alpc.io.report import figure_png, write_report
@@ -79,7 +79,7 @@ class SensorModel:
 
 
 def _unit_of(name: str) -> str:
-    from alpc.measurements import MEASURABLE
+    from alpc.measured.records import MEASURABLE
 
     return MEASURABLE.get(name, "")
 
@@ -377,7 +377,7 @@ def validate(measurement, parameters, sensor: SensorModel | None = None, align: 
 def plot_overlay(time, traces: Mapping[str, np.ndarray], name: str, unit: str, path=None, title=None):
     """Measured and simulated traces of one signal over time, a residual panel below (the
     paper's Figures 5-6 style). ``traces``: label -> values; the first is the measurement."""
-    from alpc.plotting import _pyplot
+    from alpc.io.figures import pyplot as _pyplot
 
     plt = _pyplot()
     fig, (ax, ax_r) = plt.subplots(2, 1, figsize=(10, 5.2), sharex=True, gridspec_kw={"height_ratios": [3, 1]})

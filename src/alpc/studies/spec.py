@@ -20,7 +20,7 @@ import numpy as np
 from alpc.errors import ParameterError, ScenarioError
 from alpc.io.files import read_config
 from alpc.parameters import SPECS_BY_NAME, ParameterSet, load_parameter_set
-from alpc.parameters.parameter_set import _suggest
+from alpc.parameters import suggest_parameter
 from alpc.simulation import Scenario
 
 METHODS = ("grid", "lhs", "list")
@@ -96,7 +96,7 @@ def parse_range(base: ParameterSet, name: str, entry, origin: str, method: str) 
     """Check and convert one ``[parameters]`` entry for ``method``."""
     where = f"{origin} [parameters] {name}"
     if name not in SPECS_BY_NAME:
-        raise ParameterError(f"unknown parameter {name!r} (from {origin} [parameters]){_suggest(name)}")
+        raise ParameterError(f"unknown parameter {name!r} (from {origin} [parameters]){suggest_parameter(name)}")
     example = '{ min = "500 mm", max = "1500 mm", points = 5 } or { values = ["700 mm", "900 mm"] }'
     if not isinstance(entry, dict):
         raise ScenarioError(f"{where} = {entry!r} must be a table such as {example}")

@@ -1,6 +1,6 @@
 """The compiled model as C callbacks for CVODE (numba ``cfunc``, cached on disk).
 
-Import only after :func:`alpc._sundials.libraries` has loaded SUNDIALS, because the callbacks
+Import only after :func:`alpc.solver.sundials.libraries` has loaded SUNDIALS, because the callbacks
 call ``N_VGetArrayPointer`` by symbol name. CVODE's ``user_data`` points at one float buffer:
 the packed parameters (with the valve mode slots), then scratch space for the signals, so no
 callback allocates.
@@ -10,7 +10,7 @@ from llvmlite import ir
 from numba import carray, cfunc, njit, types
 from numba.extending import intrinsic
 
-from alpc import _sundials
+from alpc.solver import sundials as _sundials
 from alpc.model import layout as L
 from alpc.model.system import evaluate, switch_function
 

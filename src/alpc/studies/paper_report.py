@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from alpc.design_metrics import column_name
+from alpc.analysis.design_metrics import column_name
 
 MEAN = {k: column_name(f"{k}_mean") for k in ("torque", "speed", "flow", "pressure")}
 VAR = {k: column_name(f"{k}_variance") for k in ("torque", "speed", "flow", "pressure")}
@@ -154,7 +154,7 @@ def verdict_waveform(result) -> Verdict:
     torque maximum lies in the second half of the stroke and the torque falls from its maximum to
     half of it within 5 % of the stroke time; the start-up pressure peak exceeds the breakout
     pressure and the pressure then drops by at least 20 %."""
-    from alpc.design_metrics import window_strokes
+    from alpc.analysis.design_metrics import window_strokes
     from alpc.model.derived import derived_quantities
 
     t, torque = result.t, result["output_torque"]
@@ -264,7 +264,7 @@ def _table_block(res):
 def report_blocks(results: dict, verdicts: list[Verdict]) -> list:
     """The studies' report as blocks (alpc.io.report): verdicts with their numbers, then per study
     a table and its figures."""
-    from alpc import __version__
+    from alpc.version import __version__
     from alpc.io.report import figure_png
 
     blocks = [("h1", "alpc: the paper's parameter studies"),

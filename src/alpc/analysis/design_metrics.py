@@ -1,8 +1,8 @@
 """Design metrics: small pure functions of a :class:`~alpc.results.Result`, and one flat row of them.
 
-Words and window follow MODEL.md 4 (the array math is :mod:`alpc.metrics`): a **stroke** runs
+Words and window follow MODEL.md 4 (the array math is :mod:`alpc.analysis.metrics`): a **stroke** runs
 between two valve reversals, a **cycle** is two strokes, and the **window** is the complete cycles
-after the first one, [r_2, r_2N+2] for reversals r_0 < r_1 < ..., as :func:`alpc.results.summarize`
+after the first one, [r_2, r_2N+2] for reversals r_0 < r_1 < ..., as :func:`alpc.analysis.summary.summarize`
 uses. Signals are taken in display units: output torque [N m], motor speed [r/min], motor flow
 [L/min], delivery pressure [MPa gauge]. Every metric and its unit is declared once in
 :data:`METRICS`; docs/sweeps.md defines each one. A metric that is not defined for a run (too few
@@ -15,8 +15,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from alpc import metrics
-from alpc.results import LPM_PER_M3S as _LPM, RPM_PER_RADS as _RPM
+from alpc.analysis import metrics
+from alpc.parameters.units import LPM_PER_M3S as _LPM, RPM_PER_RADS as _RPM
 
 
 class Signal(NamedTuple):
@@ -30,7 +30,7 @@ SIGNALS = (Signal("torque", "output_torque", "N m", 1.0), Signal("speed", "motor
            Signal("flow", "motor_flow", "L/min", _LPM), Signal("pressure", "delivery_pressure", "MPa", 1e-6))
 SIGNALS_BY_KEY = {s.key: s for s in SIGNALS}
 
-# Sharp points (docs/sweeps.md): alpc.metrics.sharp_points with these settings, on torque and speed.
+# Sharp points (docs/sweeps.md): alpc.analysis.metrics.sharp_points with these settings, on torque and speed.
 SHARP_POINT_SIGNALS = ("torque", "speed")
 SHARP_POINT_OPTIONS = dict(prominence_fraction=0.10, width_fraction=0.02, resample_hz=1000.0,
                            prominence_window_fraction=0.2)
@@ -137,7 +137,7 @@ def window_statistics(result, key: str) -> dict[str, float]:
 def sharp_points_per_cycle(result, key: str, **options) -> list[int]:
     """Sharp points of signal ``key`` in each window cycle (docs/sweeps.md, "Sharp points").
 
-    Extrema are found by :func:`alpc.metrics.sharp_points` (``options`` override
+    Extrema are found by :func:`alpc.analysis.metrics.sharp_points` (``options`` override
     :data:`SHARP_POINT_OPTIONS`; the width limit uses the mean cycle period P) on the span
     [r_2 - P/2, r_2N+2], and each is counted in the cycle whose count window
     [r_2j - P/4, r_2j+2 - P/4) holds it. Why the shift: the spikes follow the reversals within

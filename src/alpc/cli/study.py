@@ -1,11 +1,13 @@
 """``alpc study``: the paper's four studies and report, or one study on any grid."""
 from __future__ import annotations
 
+from alpc.cli.options import time_value
+
 from pathlib import Path
 
 
 def register(sub) -> None:
-    from alpc.studies import STUDIES
+    from alpc.studies.paper import STUDIES
 
     p = sub.add_parser("study", help="the paper's parameter studies (Figures 7-22) with a report")
     p.add_argument("which", choices=["paper", *STUDIES], help="'paper' runs all four studies and the report")
@@ -22,14 +24,13 @@ def register(sub) -> None:
 
 
 def _cmd_study(args) -> int:
-    from alpc.cli import _time_value
     from alpc.errors import ScenarioError
     from alpc.io.outputs import staged_output, write_json
-    from alpc.studies import STUDIES, STUDY_DURATION, parse_values, run_study
+    from alpc.studies.paper import STUDIES, STUDY_DURATION, parse_values, run_study
     from alpc.io.report import write_report
-    from alpc.study_report import VERDICTS, report_blocks, verdict_waveform, write_study_tables
+    from alpc.studies.paper_report import VERDICTS, report_blocks, verdict_waveform, write_study_tables
 
-    duration = _time_value(args.duration, "--duration") if args.duration else STUDY_DURATION
+    duration = time_value(args.duration, "--duration") if args.duration else STUDY_DURATION
     if args.which == "paper" and args.values:
         raise ScenarioError("--values goes with one study (alpc study stroke --values 500:1500:11), not with 'paper'")
     keys = list(STUDIES) if args.which == "paper" else [args.which]

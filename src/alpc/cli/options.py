@@ -1,0 +1,43 @@
+"""Option parsing shared by every command group: times with units, numbers, and the parameter
+set named by ``--params`` with its ``--set`` changes. Imports stay inside the functions so that
+building the parser costs nothing."""
+from __future__ import annotations
+
+
+def time_value(text: str, option: str) -> float:
+    """'20s', '500 ms', '20' (seconds) -> seconds."""
+    from alpc.errors import ScenarioError
+    from alpc.parameters.units import to_seconds
+
+    return to_seconds(text, option, ScenarioError)
+
+
+def number(text: str, option: str) -> float:
+    """A plain number given to ``option``."""
+    from alpc.errors import ScenarioError
+
+    try:
+        return float(text)
+    except ValueError:
+        raise ScenarioError(f"{option} {text!r} must be a number") from None
+
+
+def add_parameter_options(parser, positional: bool = False) -> None:
+    """``--params SET|FILE`` (or a positional one) and repeatable ``--set NAME=VALUE``."""
+    if positional:
+        parser.add_argument("params", nargs="?", default="paper", help="built-in set name or TOML file (default: paper)")
+    else:
+        parser.add_argument("--params", default="paper", help="built-in set name or TOML file (default: paper)")
+    parser.add_argument("--set", action="append", metavar="NAME=VALUE",
+                        help="override a parameter, with units: --set converter.stroke=1100mm (repeatable)")
+
+
+def load_parameters(args):
+    """The parameter set of ``args.params`` with the ``args.set`` changes applied."""
+    from alpc.parameters import load_parameter_set, parse_assignment
+
+    pset = load_parameter_set(args.params)
+    changes = dict(parse_assignment(a) for a in args.set or [])
+    if changes:
+        pset = pset.with_values(changes, origin="--set", numbers_are_si=False)
+    return pset
