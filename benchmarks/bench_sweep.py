@@ -12,7 +12,7 @@ function (:func:`alpc.studies.runner.evaluate_design`, simulation plus metrics) 
 first ``--capacity-designs`` (4) designs, run twice in this process, then once in each of 2 forked
 processes that start together at a barrier. No pool, no store, no queue: plain processes. On a
 machine whose two vCPUs share one core for compiled floating-point work
-(../shared/design/SOLVERS.md) capacity is ~1, and scaling can be no better;
+(docs/sweeps.md#speed) capacity is ~1, and scaling can be no better;
 ``parallel_efficiency`` = scaling / capacity says what the sweep machinery costs. The host's
 capacity drifts over minutes on this VM, so it is measured before, between and after the two
 sweeps (3 samples each) and the median of the 9 is used. ``capacity_simulate`` (simulations only) and

@@ -78,7 +78,7 @@ class Result:
         return pd.DataFrame(columns)
 
     def summary(self) -> dict[str, Any]:
-        """Per-cycle averages and variances (MODEL.md 4), counts, peaks, air use, solver data."""
+        """Per-cycle averages and variances (docs/theory/outputs_and_metrics.md#metrics), counts, peaks, air use, solver data."""
         from alpc.analysis.summary import summarize
 
         return summarize(self)

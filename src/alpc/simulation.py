@@ -21,7 +21,7 @@ from alpc.solver import integrate
 @dataclass(frozen=True)
 class Scenario:
     """What is run. ``duration`` [s]; ``output_step`` [s] between stored samples (1 ms resolves
-    the valve reversals; metrics need >= 1 kHz, MODEL.md 4); ``rtol`` and ``atol`` (relative to
+    the valve reversals; metrics need >= 1 kHz, docs/theory/outputs_and_metrics.md#metrics); ``rtol`` and ``atol`` (relative to
     each state's scale, layout.STATES) are the integrator tolerances."""
 
     duration: float = 30.0

@@ -1,6 +1,6 @@
 """Conservation laws over whole runs: air mass, each chamber's first law, oil volume.
 
-Oracle: the balances of MODEL.md 7.4 items 7-9, evaluated from the stored states (p, T, x)
+Oracle: the balances of docs/theory/numerics.md#analytic-checks items 7-9, evaluated from the stored states (p, T, x)
 against the running integrals of the flows, which the solver carries as extra states.
 """
 import numpy as np
@@ -39,7 +39,7 @@ def test_air_mass_is_conserved(which, request):
 
 @pytest.mark.parametrize("which", ["paper_run", "experiment_run"])
 def test_first_law_per_chamber(which, request):
-    """Delta(m c_v T) = integral of (c_p T_up q_in - c_p T q_out + Qdot - p dV/dt) (MODEL.md 7.4
+    """Delta(m c_v T) = integral of (c_p T_up q_in - c_p T q_out + Qdot - p dV/dt) (docs/theory/numerics.md#analytic-checks
     item 8); tol 1e-4 relative to the enthalpy supplied, c_p T_s m_supplied."""
     run = request.getfixturevalue(which)
     pset = run.parameters
@@ -100,7 +100,7 @@ def test_oil_volume_balance(which, request):
 
 
 def test_displaced_volume_matches_kinematics(paper_run):
-    """Oracle: MODEL.md 7.4 item 10: each stroke the two leading plungers displace 2 A_h L (minus
+    """Oracle: docs/theory/numerics.md#analytic-checks item 10: each stroke the two leading plungers displace 2 A_h L (minus
     the end-stop overshoot); over the run, swept volume = 2 A_h * total path; tol 1e-3."""
     d = derived_quantities(paper_run.parameters)
     path = np.sum(np.abs(np.diff(paper_run["piston_position"])))

@@ -1,4 +1,4 @@
-"""Whole-model behaviour against analytic limits (MODEL.md 7.4) and the event logic (MODEL.md 3.2)."""
+"""Whole-model behaviour against analytic limits (docs/theory/numerics.md#analytic-checks) and the event logic (docs/theory/directional_valve.md#equations-and-logic)."""
 import math
 
 import numpy as np
@@ -16,11 +16,11 @@ from alpc.simulation import Scenario, simulate
 
 def test_blocked_motor_settles_at_static_intensification():
     """Blocked motor (T_L = 1e4 N m, relief closed): the delivery pressure settles where the
-    static force balance puts it, n p_in - F_s/(2 A_h) = 4.647 MPa (MODEL.md 7.4 item 1), within
+    static force balance puts it, n p_in - F_s/(2 A_h) = 4.647 MPa (docs/theory/numerics.md#analytic-checks item 1), within
     1 %; and within 0.1 % of the balance with the friction the smooth law gives at the measured
     creep speed. The smooth Stribeck-tanh law has no true stiction: the piston creeps at the
     speed the motor leakage lets it (about 12 mm/s), and the friction at that speed (about
-    114 N instead of F_s = 150 N) sets the chamber pressure, 4.67 MPa (MODEL.md accepts
+    114 N instead of F_s = 150 N) sets the chamber pressure, 4.67 MPa (docs/theory/numerics.md#analytic-checks accepts
     4.64-4.80); the delivery line sits one check-valve cracking drop below it."""
     pset = load_parameter_set("paper").with_values({"load.external_torque": "1e4 N*m"})
     run = simulate(pset, duration=3.0)
@@ -43,7 +43,7 @@ def test_blocked_motor_settles_at_static_intensification():
 
 
 def test_steady_motor_speed_at_constant_inflow():
-    """MODEL.md 7.4 item 5: with the convertor held (u = 0, leading chambers at 3 MPa) the motor
+    """docs/theory/numerics.md#analytic-checks item 5: with the convertor held (u = 0, leading chambers at 3 MPa) the motor
     settles where omega = (Q_in - leakage)/D_m and D_m p_u = B omega + T_L + T_cm; tol 1e-4."""
     pset = load_parameter_set("paper")
     P = pack(pset)
@@ -68,7 +68,7 @@ def test_steady_motor_speed_at_constant_inflow():
 
 
 def test_valve_switches_at_stroke_ends_and_alternates(paper_run):
-    """Oracle: MODEL.md 3.2. Triggers at x = L - delta_sw (direction +1) and delta_sw (-1) to
+    """Oracle: docs/theory/directional_valve.md#equations-and-logic. Triggers at x = L - delta_sw (direction +1) and delta_sw (-1) to
     1 um; reversal = trigger + dead time to 1e-9 s; directions alternate; the motor never turns
     backwards under the default load; strokes after the first cycle last equally long (0.1 %);
     end-stop penetration under 1 mm."""
@@ -89,7 +89,7 @@ def test_valve_switches_at_stroke_ends_and_alternates(paper_run):
     assert paper_run["motor_speed"][paper_run.t > 0.1].min() > 10.0
     strokes = np.diff(paper_run.reversal_times)[2:]
     assert np.ptp(strokes) < 1e-3 * strokes.mean()
-    # MODEL.md 10: the piston bottoms out during the dead time, but the stop penetration stays well under 1 mm
+    # docs/theory/directional_valve.md#validity-range-and-limitations: the piston bottoms out during the dead time, but the stop penetration stays well under 1 mm
     assert x.min() > -1e-3 and x.max() < L_ + 1e-3
     # symmetric plungers: A and B chambers carry identical pressures, up to the solver tolerance
     # (the difference-quotient Jacobian perturbs A and B separately): 10 rtol of the peak pressure
@@ -115,7 +115,7 @@ def test_tolerance_convergence(paper_run):
 
 
 def test_default_operating_point_is_plausible(paper_run):
-    """Oracle: MODEL.md 6.3 prototype of the same spec (2.07 N m, 1874 r/min, 18.9 L/min, cycle
+    """Oracle: docs/theory/expected_trends.md#prototype-reference-numbers, the prototype of the same spec (2.07 N m, 1874 r/min, 18.9 L/min, cycle
     5.6 s, p_u,max 1.66 MPa); tol 3 % (the prototype differed in small modelling details)."""
     s = paper_run.summary()
     assert s["mean_torque_Nm"] == pytest.approx(2.07, rel=0.03)

@@ -1,5 +1,5 @@
-"""Model options beyond the defaults: dynamic regulator and supply line (MODEL.md 3.1), rod-side
-areas (MODEL.md 1.2), vertical orientation (MODEL.md 3.5). Oracles named per test."""
+"""Model options beyond the defaults: dynamic regulator and supply line (docs/theory/supply.md#equations-si), rod-side
+areas (docs/theory/piston.md#area-ratio-and-effective-areas), vertical orientation (docs/theory/piston.md#equations-si). Oracles named per test."""
 import numpy as np
 import pytest
 
@@ -55,7 +55,7 @@ def test_large_regulator_approaches_the_ideal_source():
 
 def test_rod_areas_set_the_static_balance():
     """Blocked motor with a rod on the air piston's side 1 and on the delivering plungers' side 2:
-    the delivering chamber pressure follows (p_in A_p1 - f)/(2 A_h2) (MODEL.md 7.4 item 1 with
+    the delivering chamber pressure follows (p_in A_p1 - f)/(2 A_h2) (docs/theory/numerics.md#analytic-checks item 1 with
     the rod-side areas), 0.3 %, with f the friction at the measured creep speed. (The creep is
     not quite steady: on the falling branch of the Stribeck curve it still accelerates, about
     5 N of inertia force at 3 s, 0.13 % of the balance.)"""
@@ -94,7 +94,7 @@ def test_a_rod_thicker_than_the_bore_is_refused():
 
 
 def test_makeup_valve_stops_line_cavitation():
-    """MODEL.md 3.7: without a make-up valve the motor's inertia pulls the line below vacuum at
+    """docs/theory/line_and_accumulator.md#make-up-valve: without a make-up valve the motor's inertia pulls the line below vacuum at
     every reversal (about -0.11 MPa gauge, near vacuum); the make-up check valve from the tank
     holds it at the drop the open valve needs to pass what the motor draws (order 0.05 MPa for
     about 20 L/min through 8 mm), so the line stays above -0.06 MPa, and that oil comes from the tank."""

@@ -1,6 +1,6 @@
 """The fast path (numba + CVODE) against the independent readable reference (numpy + scipy BDF).
 
-Oracle: alpc.model.reference, written separately from MODEL.md. Tolerances: per-cycle means of torque,
+Oracle: alpc.model.reference, written separately from the equations of docs/theory/. Tolerances: per-cycle means of torque,
 speed and flow within 0.5 %; reversal times within 2 ms; torque and speed time series within
 2 % NRMSE (normalised by the range), which allows the small phase drift that accumulates from
 slightly different event times.

@@ -1,4 +1,4 @@
-"""Physics checks of the readable reference model, alpc.model.reference (MODEL.md 7.4).
+"""Physics checks of the readable reference model, alpc.model.reference (docs/theory/numerics.md#analytic-checks).
 
 Each test names its oracle and its tolerance. Together they run in a few seconds.
 """
@@ -17,7 +17,7 @@ def paper():
 
 
 def test_initial_supply_flow_is_choked(paper):
-    """Oracle: MODEL.md 7.4 item 2, q = 0.040418*S_e*p_s/sqrt(T_s) = 0.04139 kg/s for the paper set.
+    """Oracle: docs/theory/numerics.md#analytic-checks item 2, q = 0.040418*S_e*p_s/sqrt(T_s) = 0.04139 kg/s for the paper set.
 
     Tolerance: 2e-5 relative against the formula (0.040418 has 5 significant digits), 1e-3
     relative against the rounded 0.04139 kg/s. Chamber 1 starts at p_atm, r = 0.1445 < b*.
@@ -32,7 +32,7 @@ def test_initial_supply_flow_is_choked(paper):
 
 
 def test_air_mass_and_first_law_per_chamber(paper):
-    """Oracle: MODEL.md 7.4 items 7 and 8, per chamber over the first stroke (0-2 s, valve fixed):
+    """Oracle: docs/theory/numerics.md#analytic-checks items 7 and 8, per chamber over the first stroke (0-2 s, valve fixed):
     m = p*V/(R*T) changes by the integral of the net mass flow, and U = p*V/(kappa-1) changes by
     the integral of enthalpy inflow + wall heat - p*dV/dt. V is rebuilt here from section 3.4 and
     the section 5 dead volume (A_p*10 mm + 20 cm^3). Integrals: trapezoid on a 0.05 ms grid.
@@ -64,7 +64,7 @@ def test_air_mass_and_first_law_per_chamber(paper):
 
 
 def test_valve_reverses_at_stroke_ends_and_alternates(paper):
-    """Oracle: MODEL.md 3.2 (trigger at L - delta_sw going +x, at delta_sw going -x, reversal
+    """Oracle: docs/theory/directional_valve.md#equations-and-logic (trigger at L - delta_sw going +x, at delta_sw going -x, reversal
     t_d later, directions alternating), section 10 (end-stop penetration well under 1 mm) and
     7.4 item 11 (symmetry: p_A1 = p_B1, p_A2 = p_B2; equal strokes after the first cycle).
     Tolerances: trigger position 1e-5 m; reversal positions within 1 mm of the stroke end;

@@ -51,7 +51,7 @@ def synthetic():
 
 
 def test_window_cycles_and_counts(synthetic):
-    """Oracle: MODEL.md 4 on 9 reversals: 8 strokes, 4 cycles, 3 kept after the first. Exact."""
+    """Oracle: docs/theory/outputs_and_metrics.md#metrics on 9 reversals: 8 strokes, 4 cycles, 3 kept after the first. Exact."""
     result, _ = synthetic
     assert dm.window_cycles(result) == [(3.0, 5.0), (5.0, 7.0), (7.0, 9.0)]
     assert dm.window_strokes(result)[:3] == [(3.0, 4.0), (4.0, 5.0), (5.0, 6.0)]
@@ -170,7 +170,7 @@ def test_too_few_cycles_gives_nan_but_counts():
 
 
 def test_zero_mean_torque_leaves_sharp_points_undefined():
-    """Oracle: the relative prominence threshold needs a non-zero mean (MODEL.md 4): NaN, the rest defined."""
+    """Oracle: the relative prominence threshold needs a non-zero mean (docs/theory/outputs_and_metrics.md#metrics): NaN, the rest defined."""
     row = dm.design_metrics(_result(np.zeros(T.size)))
     assert math.isnan(row["torque_sharp_points_per_cycle"])
     assert row["torque_mean"] == 0.0 and row["speed_sharp_points_per_cycle"] == 0.0

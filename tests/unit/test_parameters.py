@@ -1,5 +1,5 @@
 """Parameter catalogue, sets, units and validation. Oracles: the values written in the set files
-and MODEL.md section 5, pint conversions, and the error contract (name, value, expectation, origin)."""
+and docs/theory/provenance.md#default-values, pint conversions, and the error contract (name, value, expectation, origin)."""
 import math
 
 import pytest
@@ -15,7 +15,7 @@ def paper():
 
 
 def test_builtin_sets_and_paper_values(paper):
-    """Oracle: MODEL.md section 5 defaults in SI."""
+    """Oracle: docs/theory/provenance.md#default-values in SI."""
     assert {"paper", "paper-experiment"} <= set(builtin_set_names())
     assert paper["converter.stroke"] == pytest.approx(0.9)
     assert paper["converter.area_ratio"] == 8
@@ -36,7 +36,7 @@ def test_experiment_set_extends_paper(paper):
 
 
 def test_derived_quantities_match_model_md(paper):
-    """Oracle: MODEL.md section 5 derived numbers: A_h = 4.909e-4 m^2, V_p0 = 9.85e-5 m^3,
+    """Oracle: docs/theory/provenance.md#derived-default-numbers: A_h = 4.909e-4 m^2, V_p0 = 9.85e-5 m^3,
     V_h0 = 7.45e-6 m^3, D_m = 1.5915e-6 m^3/rad, stall 4.65 MPa, breakout 0.44 MPa; tol 0.5 %."""
     d = derived_quantities(paper)
     assert d["A_h"] == pytest.approx(4.909e-4, rel=5e-4)
@@ -109,7 +109,7 @@ def test_with_values_is_immutable(paper):
     ({"converter.stroke": "1 m +"}, ["converter.stroke", "cannot be read"]),
 ])
 def test_bad_values_give_one_clear_error(paper, changes, fragments):
-    """Oracle: the error contract of STYLE.md item 8: parameter, value, expectation, origin."""
+    """Oracle: the error contract of alpc.errors: parameter, value, expectation, origin."""
     with pytest.raises(ParameterError) as info:
         paper.with_values(changes, origin="my.toml", numbers_are_si=False)
     message = str(info.value)

@@ -15,14 +15,14 @@ flow = restriction_mass_flow.py_func
 
 
 def test_choked_flow_matches_closed_form():
-    """Oracle: MODEL.md 7.4 item 2, q = 0.040418 S p_s / sqrt(T_s) = 0.04139 kg/s; tol 1e-4 rel."""
+    """Oracle: docs/theory/numerics.md#analytic-checks item 2, q = 0.040418 S p_s / sqrt(T_s) = 0.04139 kg/s; tol 1e-4 rel."""
     q = flow(701325.0, 293.15, 101325.0, 293.15, 25e-6, KAPPA, R_AIR, R_LAM)
     assert q == pytest.approx(0.040418 * 25e-6 * 701325.0 / math.sqrt(293.15), rel=1e-4)
     assert q == pytest.approx(0.04139, rel=2e-4)
 
 
 def test_subsonic_branch_matches_saint_venant_and_is_continuous_at_critical_ratio():
-    """Oracle: isentropic nozzle q = 0.156174 S p_h/sqrt(T) sqrt(r^(2/k) - r^((k+1)/k)) (MODEL.md 3.3);
+    """Oracle: isentropic nozzle q = 0.156174 S p_h/sqrt(T) sqrt(r^(2/k) - r^((k+1)/k)) (docs/theory/air_flow.md#equations-si);
     tol 1e-4; the choked and subsonic branches meet at b* = 0.5283 to 1e-9 relative."""
     b = critical_pressure_ratio.py_func(KAPPA)
     assert b == pytest.approx(0.52828, abs=1e-5)
@@ -46,7 +46,7 @@ def test_laminar_end_is_continuous_linear_and_zero_at_equal_pressure():
 
 
 def test_flow_direction_and_upstream_temperature():
-    """Oracle: antisymmetry q(a->b) = -q(b->a) with the upstream temperature used (MODEL.md 3.3)."""
+    """Oracle: antisymmetry q(a->b) = -q(b->a) with the upstream temperature used (docs/theory/air_flow.md#equations-si)."""
     forward = flow(5e5, 350.0, 2e5, 250.0, 5e-6, KAPPA, R_AIR, R_LAM)
     backward = flow(2e5, 250.0, 5e5, 350.0, 5e-6, KAPPA, R_AIR, R_LAM)
     assert backward == pytest.approx(-forward, rel=1e-12)
@@ -55,7 +55,7 @@ def test_flow_direction_and_upstream_temperature():
 
 
 def test_orifice_and_check_valve_flow_far_above_cracking():
-    """Oracle: Q = C_d A sqrt(2 dp/rho): MODEL.md 7.4 item 6 gives 8.75 L/min for R = 2.5 mm at 1 MPa.
+    """Oracle: Q = C_d A sqrt(2 dp/rho): docs/theory/numerics.md#analytic-checks item 6 gives 8.75 L/min for R = 2.5 mm at 1 MPa.
     The smooth check valve reaches it within 0.05 % (laminar factor (1 + (dp_lam/dp)^2)^(-1/4))."""
     A = math.pi * 0.0025 ** 2 / 4
     q = orifice_flow.py_func(1e6, A, 0.62, 870.0)
@@ -74,7 +74,7 @@ def test_check_valve_blocks_reverse_flow_to_leakage():
 
 
 def test_bulk_modulus_guard_is_continuous_and_bounded():
-    """Oracle: MODEL.md 3.6, beta constant above p_g, floor*beta at absolute zero, linear between."""
+    """Oracle: docs/theory/hydraulic_chamber.md#cavitation-guard, beta constant above p_g, floor*beta at absolute zero, linear between."""
     g = guarded_bulk_modulus.py_func
     beta, pg, patm, floor = 7e8, -5e4, 101325.0, 1e-3
     assert g(1e6, beta, pg, patm, floor) == beta
@@ -130,7 +130,7 @@ def _charge_rigid_chamber(h):
 
 
 def test_adiabatic_charging_temperature():
-    """Oracle: MODEL.md 7.4 item 3, T = p/(p0/T0 + (p - p0)/(kappa T_s)) for h = 0 (388 K at full
+    """Oracle: docs/theory/numerics.md#analytic-checks item 3, T = p/(p0/T0 + (p - p0)/(kappa T_s)) for h = 0 (388 K at full
     supply pressure); tol 1e-5 relative along the way."""
     p, T, p_s = _charge_rigid_chamber(0.0)
     expected = p / (101325.0 / 293.15 + (p - 101325.0) / (KAPPA * 293.15))
@@ -140,6 +140,6 @@ def test_adiabatic_charging_temperature():
 
 
 def test_isothermal_limit_of_heat_transfer():
-    """Oracle: h -> infinity gives T -> T_a (MODEL.md 7.4 item 3); tol 0.5 K with h = 1e5."""
+    """Oracle: h -> infinity gives T -> T_a (docs/theory/numerics.md#analytic-checks item 3); tol 0.5 K with h = 1e5."""
     _, T, _ = _charge_rigid_chamber(1e5)
     assert T == pytest.approx(293.15, abs=0.5)

@@ -1,6 +1,6 @@
 """Design metrics: small pure functions of a :class:`~alpc.results.Result`, and one flat row of them.
 
-Words and window follow MODEL.md 4 (the array math is :mod:`alpc.analysis.metrics`): a **stroke** runs
+Words and window follow docs/theory/outputs_and_metrics.md#metrics (the array math is :mod:`alpc.analysis.metrics`): a **stroke** runs
 between two valve reversals, a **cycle** is two strokes, and the **window** is the complete cycles
 after the first one, [r_2, r_2N+2] for reversals r_0 < r_1 < ..., as :func:`alpc.analysis.summary.summarize`
 uses. Signals are taken in display units: output torque [N m], motor speed [r/min], motor flow

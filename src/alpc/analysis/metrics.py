@@ -3,7 +3,7 @@
 Small pure functions on numpy arrays. They are unit-agnostic: a signal in [N·m] gives a mean in
 [N·m] and a variance in [(N·m)²]; times are in [s] (or any time unit, used consistently).
 
-Definitions follow MODEL.md section 4:
+Definitions follow docs/theory/outputs_and_metrics.md#metrics:
 
 - A **reversal** is a valve switch event. A **stroke** is the motion between two consecutive
   reversals; a **cycle** is two strokes (there and back), from reversal ``k`` to reversal ``k + 2``.
@@ -245,7 +245,7 @@ def cycle_windows(reversal_times, skip_cycles: int = 1) -> list[tuple[float, flo
 
     Cycle j is [r_{2j}, r_{2j+2}] (two strokes, there and back), for every j whose end reversal
     exists. The first ``skip_cycles`` cycles are dropped: the first stroke is atypical because
-    the exhaust chamber starts at atmospheric pressure (MODEL.md §4). The first reversal r₀
+    the exhaust chamber starts at atmospheric pressure (docs/theory/outputs_and_metrics.md#metrics). The first reversal r₀
     starts the first counted stroke; t = 0 is not a reversal.
 
     >>> cycle_windows([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], skip_cycles=1)
@@ -364,7 +364,7 @@ def sharp_points(
     resample_hz: float = 1000.0,
     prominence_window_fraction: float | None = 0.2,
 ) -> SharpPoints:
-    """Count the sharp local extrema (maxima and minima) of a signal window (MODEL.md §4).
+    """Count the sharp local extrema (maxima and minima) of a signal window (docs/theory/outputs_and_metrics.md#sharp-points).
 
     The signal is resampled uniformly at ``resample_hz`` [Hz] by linear interpolation (at a jump,
     the later sample is used). An extremum is sharp if both

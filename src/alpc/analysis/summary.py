@@ -18,7 +18,7 @@ _SUMMARY_TAGS = {"torque": "Nm", "speed": "rpm", "flow": "lpm", "pressure": "MPa
 
 def summarize(result) -> dict[str, Any]:
     """The summary of ``result``: time-weighted means and population variances over the
-    complete cycles after the first (MODEL.md 4), in display units, with counts and provenance.
+    complete cycles after the first (docs/theory/outputs_and_metrics.md#metrics), in display units, with counts and provenance.
     The statistics are :mod:`alpc.analysis.design_metrics`' (one implementation for runs and sweeps)."""
     rev = dm.reversals(result)
     counts = metrics.count_strokes_and_cycles(rev, float(result.t[-1])) if rev else None

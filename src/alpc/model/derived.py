@@ -1,6 +1,6 @@
 """From a validated parameter set to SI quantities the equations use, and the packed vector.
 
-The derivations follow MODEL.md 1.2 (area ratio), 3.4 (dead volumes) and 3.10 (stop
+The derivations follow docs/theory/nomenclature.md#derived-quantities (area ratio, dead volumes, stop
 stiffness); keeping them here, once, is what lets the CLI, the summary and the compiled model
 agree.
 """
@@ -42,7 +42,7 @@ def derived_quantities(pset) -> dict[str, float]:
         A_s=math.pi * pset["hydraulics.suction_port_diameter"] ** 2 / 4.0,
         k_hs=k_hs, c_v=gas_R / (kappa - 1.0), c_p=kappa * gas_R / (kappa - 1.0), D_m=D_m,
         p_s=p_atm + pset["supply.pressure"],
-        # MODEL.md 7.4 item 1: static intensification less static friction [Pa gauge], stroke to +x
+        # docs/theory/numerics.md#analytic-checks item 1: static intensification less static friction [Pa gauge], stroke to +x
         stall_pressure=(pset["supply.pressure"] * areas["A_p1"] - static_friction) / (2.0 * areas["A_h2"]),
         oil_per_stroke=(areas["A_h1"] + areas["A_h2"]) * pset["converter.stroke"],
         breakout_pressure=(pset["motor.breakout_torque"] + pset["load.external_torque"]) / D_m,
@@ -97,7 +97,7 @@ def pack(pset) -> np.ndarray:
 
 def initial_state(pset) -> np.ndarray:
     """Start of every run: piston at x = 0, both air chambers at ambient, oil at tank pressure,
-    motor at rest, accumulator empty (MODEL.md 3.10, 7.3 item 6)."""
+    motor at rest, accumulator empty (docs/theory/line_and_accumulator.md#accumulator, docs/theory/numerics.md#implementation-pitfalls item 6)."""
     y = np.zeros(layout.N_STATES)
     y[layout.P1] = y[layout.P2] = pset["ambient.pressure"]
     y[layout.T1] = y[layout.T2] = pset["ambient.temperature"]

@@ -22,7 +22,7 @@ def _index(slots):
     return {s.name: i for i, s in enumerate(slots)}
 
 
-# --- continuous states (MODEL.md section 2) -------------------------------------------------
+# --- continuous states (docs/theory/nomenclature.md#states-and-signals) -----------------------
 STATES = (
     Slot("piston_position", "m", 1e-1, "piston-rod position x, 0 at the side-1 end"),
     Slot("piston_velocity", "m/s", 1e-1, "piston velocity u = dx/dt"),

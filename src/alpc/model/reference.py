@@ -1,13 +1,13 @@
-"""Readable reference implementation of the complete ALPC model (MODEL.md sections 1-3 and 7).
+"""Readable reference implementation of the complete ALPC model (docs/theory/index.md#pages, docs/theory/numerics.md).
 
 Plain Python/numpy right-hand side, integrated by ``scipy.integrate.solve_ivp`` (BDF or Radau)
 segment by segment between valve events. It is written to be checked line by line against
-MODEL.md, and it is independent of the fast implementation: from alpc it imports only the
+docs/theory/, and it is independent of the fast implementation: from alpc it imports only the
 parameter sets and the error classes.
 
 States (SI; air pressures absolute, oil pressures gauge):
 x, u, p1, T1, p2, T2, pA1, pA2, pB1, pB2, p_u, omega, then theta only if G != 0 and V_ao only
-if the accumulator is enabled (MODEL.md section 2 and 7.3 pitfall 2: an inert state makes the
+if the accumulator is enabled (docs/theory/nomenclature.md#states-and-signals and docs/theory/numerics.md#implementation-pitfalls item 2: an inert state makes the
 finite-difference Jacobian's perturbation grow until it overflows).
 """
 from __future__ import annotations
@@ -42,7 +42,7 @@ class ReferenceResult:
 
 @dataclass
 class ValveState:
-    """Discrete valve state (MODEL.md 3.2): command s, previous command, time of the last switch."""
+    """Discrete valve state (docs/theory/directional_valve.md#equations-and-logic): command s, previous command, time of the last switch."""
 
     s: int = +1
     s_prev: int = -1
@@ -50,13 +50,13 @@ class ValveState:
 
 
 def smoothstep(z: float) -> float:
-    """3z^2 - 2z^3 on z clipped to [0, 1] (MODEL.md 3.2 and 3.6)."""
+    """3z^2 - 2z^3 on z clipped to [0, 1] (docs/theory/directional_valve.md#equations-and-logic, docs/theory/check_valve.md#equations-si-pressures-gauge)."""
     z = min(1.0, max(0.0, z))
     return z * z * (3.0 - 2.0 * z)
 
 
 def derive_constants(pset) -> SimpleNamespace:
-    """All constants of the model from a parameter set (MODEL.md 1.2, 1.3, 3 and 5)."""
+    """All constants of the model from a parameter set (docs/theory/index.md#how-the-four-study-parameters-enter, docs/theory/provenance.md#default-values)."""
     g = pset.__getitem__
     c = SimpleNamespace()
     c.p_atm, c.T_a = g("ambient.pressure"), g("ambient.temperature")
@@ -125,7 +125,7 @@ def derive_constants(pset) -> SimpleNamespace:
 
 
 def restriction_mass_flow(p_h: float, T_h: float, p_l: float, S: float, c) -> float:
-    """Air mass flow [kg/s] from upstream (p_h, T_h) to p_l <= p_h through area S (MODEL.md 3.3)."""
+    """Air mass flow [kg/s] from upstream (p_h, T_h) to p_l <= p_h through area S (docs/theory/air_flow.md#equations-si)."""
     if S <= 0.0 or p_h <= 0.0:
         return 0.0
     r = p_l / p_h
@@ -147,7 +147,7 @@ def air_path_flow(p_a: float, T_a: float, p_b: float, T_b: float, S: float, c) -
 
 
 def valve_area_factors(t: float, valve: ValveState, c) -> tuple[float, float]:
-    """Open fractions (f_plus, f_minus) of the direction +1 and direction -1 paths (MODEL.md 3.2)."""
+    """Open fractions (f_plus, f_minus) of the direction +1 and direction -1 paths (docs/theory/directional_valve.md#equations-and-logic)."""
     if valve.t_sw is None or c.tau_v == 0.0 or t >= valve.t_sw + c.tau_v:
         f_new, f_old = 1.0, 0.0
     else:  # closed-crossover transition: old paths close before the new ones open
@@ -160,7 +160,7 @@ def valve_area_factors(t: float, valve: ValveState, c) -> tuple[float, float]:
 
 
 def air_chamber(p, T, V, dV, flows, c) -> tuple[float, float, float]:
-    """dp/dt, dT/dt and wall heat flow of one air chamber (MODEL.md 3.4).
+    """dp/dt, dT/dt and wall heat flow of one air chamber (docs/theory/air_chamber.md#equations-si-pressures-absolute).
 
     ``flows`` holds (q, T_up) per path with q > 0 into the chamber; for an outflow T_up = T, so
     sum q*T_up = sum_in q*T_up - sum_out |q|*T and sum q*(c_p*T_up - c_v*T) = sum_in q*(c_p*T_up
@@ -178,12 +178,12 @@ def air_chamber(p, T, V, dV, flows, c) -> tuple[float, float, float]:
 
 
 def friction_force(u: float, c) -> float:
-    """Smooth Stribeck-tanh seal friction (MODEL.md 3.5, option 2)."""
+    """Smooth Stribeck-tanh seal friction (docs/theory/piston.md#friction)."""
     return (c.F_c + (c.F_s - c.F_c) * math.exp(-(u / c.v_s) ** 2)) * math.tanh(u / c.v_c) + c.C * u
 
 
 def end_stop_force(x: float, u: float, c) -> float:
-    """Penalty spring-damper end stops at x = 0 and x = L, pushing only (MODEL.md 3.5)."""
+    """Penalty spring-damper end stops at x = 0 and x = L, pushing only (docs/theory/piston.md#end-stops)."""
     if x > c.L:
         return min(0.0, -c.k_st * (x - c.L) - c.c_st * u)
     if x < 0.0:
@@ -192,14 +192,14 @@ def end_stop_force(x: float, u: float, c) -> float:
 
 
 def check_valve_flow(dp: float, A_max: float, p_cr: float, c) -> float:
-    """Smoothed check valve + orifice oil flow [m^3/s] for the pressure drop dp (MODEL.md 3.6)."""
+    """Smoothed check valve + orifice oil flow [m^3/s] for the pressure drop dp (docs/theory/check_valve.md#equations-si-pressures-gauge)."""
     A_leak = c.leak_fraction * A_max
     A = A_leak + (A_max - A_leak) * smoothstep((dp - p_cr) / c.dp_open)
     return c.C_d * A * math.sqrt(2.0 / c.rho) * dp / (dp * dp + c.dp_lam ** 2) ** 0.25
 
 
 def bulk_modulus(p: float, c) -> float:
-    """Oil bulk modulus with the cavitation guard, p gauge (MODEL.md 3.6)."""
+    """Oil bulk modulus with the cavitation guard, p gauge (docs/theory/hydraulic_chamber.md#cavitation-guard)."""
     if p >= c.p_g:
         return c.beta_e
     frac = min(1.0, max(0.0, (p + c.p_atm) / (c.p_g + c.p_atm)))  # 1 at p_g, 0 at absolute zero
@@ -207,7 +207,7 @@ def bulk_modulus(p: float, c) -> float:
 
 
 def accumulator_gas_pressure(V_ao: float, c) -> float:
-    """Gauge gas pressure of the accumulator with restoring stops at empty and full (MODEL.md 3.10)."""
+    """Gauge gas pressure of the accumulator with restoring stops at empty and full (docs/theory/line_and_accumulator.md#accumulator)."""
     def polytropic(V):
         return (c.p_0 + c.p_atm) * (c.V_a0 / (c.V_a0 - V)) ** c.n_p - c.p_atm
     if V_ao < 0.0:
@@ -218,12 +218,12 @@ def accumulator_gas_pressure(V_ao: float, c) -> float:
 
 
 def softplus(z: float, eps: float) -> float:
-    """eps*ln(1 + exp(z/eps)), evaluated without overflow (MODEL.md 3.11)."""
+    """eps*ln(1 + exp(z/eps)), evaluated without overflow (docs/theory/relief_valve.md#equations-si-p_u-gauge)."""
     return max(z, 0.0) + eps * math.log1p(math.exp(-abs(z) / eps))
 
 
 def model(t: float, y, c, valve: ValveState) -> tuple[list, dict]:
-    """Time derivatives of the state and the output signals at (t, y) (MODEL.md 3.2-3.11, 4)."""
+    """Time derivatives of the state and the output signals at (t, y) (docs/theory/index.md#pages, docs/theory/outputs_and_metrics.md#output-signals)."""
     x, u, p1, T1, p2, T2 = y[I_X], y[I_U], y[I_P1], y[I_T1], y[I_P2], y[I_T2]
     p_oil = {j: y[i] for j, i in zip(OIL_CHAMBERS, (I_PA1, I_PA2, I_PB1, I_PB2))}
     p_u, omega = y[I_PU], y[I_OMEGA]
@@ -296,7 +296,7 @@ STATE_SIGNALS = ("piston_position", "piston_velocity", "air_pressure_1", "air_te
 
 
 def absolute_tolerances(c) -> np.ndarray:
-    """Per-state absolute tolerances (MODEL.md 5, solver tolerances scaled per state)."""
+    """Per-state absolute tolerances (docs/theory/numerics.md#solver-tolerances)."""
     atol = [1e-6, 1e-5, 1.0, 1e-3, 1.0, 1e-3, 10.0, 10.0, 10.0, 10.0, 10.0, 1e-4]
     if c.i_theta is not None:
         atol.append(1e-4)
@@ -324,7 +324,7 @@ def default_output_times(duration: float, step: float = 1e-3) -> np.ndarray:
 
 
 # Options the reference does not implement, with the value it assumes (it was written for the
-# model of MODEL.md with an ideal source, through-rods and a horizontal axis).
+# model of docs/theory/ with an ideal source, through-rods and a horizontal axis).
 NOT_COVERED = {"supply.regulator": "ideal", "converter.air_rod_diameter_1": 0.0, "converter.air_rod_diameter_2": 0.0,
                "converter.oil_rod_diameter_1": 0.0, "converter.oil_rod_diameter_2": 0.0,
                "converter.orientation": "horizontal", "line.makeup_valve": False}
@@ -339,7 +339,7 @@ def _check_covered(pset) -> None:
 
 def simulate_reference(pset, duration: float, t_eval=None, rtol: float = 1e-6,
                        method: str = "BDF") -> ReferenceResult:
-    """Simulate the model for ``duration`` seconds (MODEL.md 7.1-7.2 for the numerics).
+    """Simulate the model for ``duration`` seconds (docs/theory/numerics.md for the numerics).
 
     Segment-wise integration: while no switch is pending, a terminal event watches the trigger
     position for the current valve command (x rising through L - delta_sw for s = +1, falling
@@ -413,7 +413,7 @@ def simulate_reference(pset, duration: float, t_eval=None, rtol: float = 1e-6,
 
 
 def sample_signals(t_out: np.ndarray, segments, c) -> dict:
-    """Evaluate states and derived signals on t_out from the segments' dense output (MODEL.md 4)."""
+    """Evaluate states and derived signals on t_out from the segments' dense output (docs/theory/outputs_and_metrics.md#output-signals)."""
     states = np.full((c.n_states, t_out.size), np.nan)
     owner = np.zeros(t_out.size, dtype=int)
     for k, (t0, t1, dense, _) in enumerate(segments):   # later segments win at shared boundaries

@@ -1,4 +1,4 @@
-"""The assembled model: the only place that knows the topology (MODEL.md section 3).
+"""The assembled model: the only place that knows the topology (docs/theory/index.md#pages).
 
 ``evaluate`` computes, for one time and state, the state derivatives, the quadrature rates and
 every derived signal, from the packed parameter vector (``derived.pack``), whose mode slots hold
@@ -19,7 +19,7 @@ from alpc.physics.smooth import smoothstep, softplus
 
 @njit(cache=True)
 def valve_openings(t, P):
-    """Opening factors (0..1) of the current and the previous direction's paths (MODEL.md 3.2).
+    """Opening factors (0..1) of the current and the previous direction's paths (docs/theory/directional_valve.md#equations-and-logic).
 
     A closed-crossover transition over tau_v: old paths close over the first half, new ones
     open over the second; tau_v = 0 switches instantly."""
@@ -57,7 +57,7 @@ def _split_path(q, T_up, T):
 @njit(cache=True)
 def _air_chamber(q_sup, q_atm, T_sup_up, T_atm_up, p, T, V, dV, P):
     """dp/dt, dT/dt, net mass flow, net energy flow and wall heat flow of one air chamber
-    (MODEL.md 3.4, open-system energy balance; energy_form 'paper' takes T_up = T)."""
+    (docs/theory/air_chamber.md#equations-si-pressures-absolute, open-system energy balance; energy_form 'paper' takes T_up = T)."""
     R, kappa, c_v, c_p = P[L.K_R], P[L.K_KAPPA], P[L.K_C_V], P[L.K_C_P]
     if P[L.K_PAPER_ENERGY] > 0.5:
         T_sup_up = T
@@ -78,7 +78,7 @@ def _air_chamber(q_sup, q_atm, T_sup_up, T_atm_up, p, T, V, dV, P):
 
 @njit(cache=True)
 def _accumulator(V_ao, P):
-    """Gas pressure [Pa gauge] of the accumulator with restoring empty/full stops (MODEL.md 3.10)."""
+    """Gas pressure [Pa gauge] of the accumulator with restoring empty/full stops (docs/theory/line_and_accumulator.md#accumulator)."""
     p_atm, p0, V_a0, n_p, k = P[L.K_P_ATM], P[L.K_P_0], P[L.K_V_A0], P[L.K_N_P], P[L.K_K_HS]
     V_max = V_a0 * (1.0 - P[L.K_ACC_MIN_FRAC])
     if V_ao < 0.0:
@@ -100,7 +100,7 @@ def evaluate(t, y, P, dy, qd, sig):
     A_p1, A_p2, A_h1, A_h2, Lst = P[L.K_A_P1], P[L.K_A_P2], P[L.K_A_H1], P[L.K_A_H2], P[L.K_L]
     p_atm = P[L.K_P_ATM]
 
-    # --- supply: ideal source at p_s, or a regulator restriction filling the supply line (MODEL.md 3.1)
+    # --- supply: ideal source at p_s, or a regulator restriction filling the supply line (docs/theory/supply.md#equations-si)
     regulated = P[L.K_REG_ON] > 0.5
     p_supply = y[L.PS] if regulated else P[L.K_P_S]
 
@@ -114,7 +114,7 @@ def evaluate(t, y, P, dy, qd, sig):
     dp1, dT1, mdot1, E1, H1, m1 = _air_chamber(q_sup1, q_atm1, P[L.K_T_S], P[L.K_T_A], p1, T1, V1, A_p1 * u, P)
     dp2, dT2, mdot2, E2, H2, m2 = _air_chamber(q_sup2, q_atm2, P[L.K_T_S], P[L.K_T_A], p2, T2, V2, -A_p2 * u, P)
 
-    # --- hydraulic chambers: A1, B1 grow with x; A2, B2 shrink (MODEL.md 1.1)
+    # --- hydraulic chambers: A1, B1 grow with x; A2, B2 shrink (docs/theory/index.md#coordinates-and-signs)
     beta, p_g, p_floor = P[L.K_BETA], P[L.K_P_GUARD], P[L.K_BETA_FLOOR]
     C_d, rho, dp_open, dp_lam, leak = P[L.K_C_D], P[L.K_RHO], P[L.K_DP_OPEN], P[L.K_DP_LAM], P[L.K_LEAK_FRAC]
     V_h0 = P[L.K_V_H0]
@@ -139,7 +139,7 @@ def evaluate(t, y, P, dy, qd, sig):
         if dVj < 0.0:
             swept -= dVj
 
-    # --- piston-rod assembly (MODEL.md 3.5)
+    # --- piston-rod assembly (docs/theory/piston.md#equations-si)
     F_drive = (p1 - p_atm) * A_p1 - (p2 - p_atm) * A_p2 + force_oil + P[L.K_F_G]
     f = stribeck_tanh_friction(u, P[L.K_F_S], P[L.K_F_C], P[L.K_C_VISC], P[L.K_V_S], P[L.K_V_C])
     F_stop = penalty_end_stops(x, u, Lst, P[L.K_K_ST], P[L.K_C_ST])
@@ -147,12 +147,12 @@ def evaluate(t, y, P, dy, qd, sig):
     dy[L.U] = (F_drive - f + F_stop) / P[L.K_M_P]
     dy[L.P1], dy[L.T1], dy[L.P2], dy[L.T2] = dp1, dT1, dp2, dT2
 
-    # --- HP line, relief, accumulator, motor and load (MODEL.md 3.7-3.11)
+    # --- HP line, relief, accumulator, motor and load (docs/theory/line_and_accumulator.md#hp-node)
     D_m = P[L.K_D_M]
     leak_m = (P[L.K_C_IM] + P[L.K_C_EM]) * pu
     q_motor = D_m * w + leak_m
     q_rv = P[L.K_RV_ON] * P[L.K_K_RV] * softplus(pu - P[L.K_P_RV], P[L.K_EPS_RV])
-    q_mk = 0.0  # anti-cavitation check valve from the tank (MODEL.md 3.7 option)
+    q_mk = 0.0  # anti-cavitation check valve from the tank (docs/theory/line_and_accumulator.md#make-up-valve)
     if P[L.K_MK_ON] > 0.5:
         q_mk = check_valve_flow(-pu, P[L.K_A_MK], P[L.K_P_CR_S], C_d, rho, dp_open, dp_lam, leak)
     p_gas = _accumulator(y[L.VACC], P) if P[L.K_ACC_ON] > 0.5 else 0.0
@@ -226,7 +226,7 @@ def evaluate(t, y, P, dy, qd, sig):
 
 @njit(cache=True)
 def switch_function(y, P):
-    """Valve trigger function, rising through zero at the end-of-stroke position (MODEL.md 3.2);
+    """Valve trigger function, rising through zero at the end-of-stroke position (docs/theory/directional_valve.md#equations-and-logic);
     held at -1 while a switch is pending, so re-triggers are ignored."""
     if P[L.K_MODE_PENDING] > 0.5:
         return -1.0

@@ -1,4 +1,4 @@
-"""Piston geometry from the parameters (MODEL.md 1.2): which bore the area ratio fixes, and the
+"""Piston geometry from the parameters (docs/theory/piston.md#area-ratio-and-effective-areas): which bore the area ratio fixes, and the
 effective areas each chamber sees once rods are taken off. Shared by validation (a rod must be
 thinner than its bore) and by the model's packing."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Friction laws (MODEL.md 3.5, 3.9)."""
+"""Friction laws (docs/theory/piston.md#friction, docs/theory/motor_and_load.md#equations-si)."""
 import math
 
 from numba import njit
@@ -16,7 +16,7 @@ def stribeck_tanh_friction(velocity, static, coulomb, viscous, stribeck_velocity
 
 @njit(cache=True)
 def penalty_end_stops(position, velocity, length, stiffness, damping):
-    """Spring-damper stops at 0 and L that only push back (MODEL.md 3.5, Hopsan cylinder)."""
+    """Spring-damper stops at 0 and L that only push back (docs/theory/piston.md#end-stops, Hopsan cylinder)."""
     if position > length:
         return min(0.0, -stiffness * (position - length) - damping * velocity)
     if position < 0.0:

@@ -1,4 +1,4 @@
-"""Compressible flow of air through a restriction and ideal-gas relations (MODEL.md 3.3, 3.4)."""
+"""Compressible flow of air through a restriction and ideal-gas relations (docs/theory/air_flow.md#equations-si, docs/theory/air_chamber.md#equations-si-pressures-absolute)."""
 import math
 
 from numba import njit
@@ -40,7 +40,7 @@ def restriction_mass_flow(pressure_a, temperature_a, pressure_b, temperature_b, 
                           kappa, gas_constant, laminar_ratio):
     """Signed mass flow a -> b [kg/s] through a restriction of effective area ``area`` [m^2].
 
-    The higher pressure side is upstream and its temperature is used (MODEL.md 3.3).
+    The higher pressure side is upstream and its temperature is used (docs/theory/air_flow.md#equations-si).
     Pressures absolute [Pa], temperatures [K].
 
     >>> round(restriction_mass_flow.py_func(701325.0, 293.15, 101325.0, 293.15, 25e-6, 1.4, 287.0, 0.999), 5)

@@ -1,4 +1,4 @@
-"""Incompressible orifice and check-valve flow, oil bulk modulus (MODEL.md 3.6)."""
+"""Incompressible orifice and check-valve flow, oil bulk modulus (docs/theory/check_valve.md#equations-si-pressures-gauge)."""
 import math
 
 from numba import njit
@@ -30,7 +30,7 @@ def orifice_flow(pressure_drop, area, discharge_coefficient, density):
 
 @njit(cache=True)
 def guarded_bulk_modulus(gauge_pressure, bulk_modulus, guard_pressure, atmospheric_pressure, floor):
-    """Effective bulk modulus [Pa] with a cavitation guard (MODEL.md 3.6).
+    """Effective bulk modulus [Pa] with a cavitation guard (docs/theory/hydraulic_chamber.md#cavitation-guard).
 
     Constant above the guard pressure p_g (gauge); falling linearly to floor*beta at absolute
     zero (gauge -p_atm); floor*beta below. Keeps pressures from running far below vacuum.

@@ -1,4 +1,4 @@
-"""Smooth replacements of discontinuities, each with a named width (MODEL.md 7.2)."""
+"""Smooth replacements of discontinuities, each with a named width (docs/theory/numerics.md#discontinuities-and-events)."""
 import math
 
 from numba import njit

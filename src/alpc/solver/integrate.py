@@ -1,6 +1,6 @@
 """The solver: CVODE (variable-order BDF, dense Newton) with the valve's mode/event loop.
 
-Hybrid behaviour follows MODEL.md 7.2: the valve trigger is a root of ``switch_function``
+Hybrid behaviour follows docs/theory/numerics.md#discontinuities-and-events: the valve trigger is a root of ``switch_function``
 (direction: rising), the dead time is a stop time, and each reversal changes the mode slots
 in the parameter buffer and restarts the integrator (``CVodeReInit``), because the right-hand
 side jumps there. Between events the problem is smooth.

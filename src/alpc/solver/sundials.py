@@ -2,7 +2,7 @@
 scikit-sundae wheel ships (so users install a wheel, never a Fortran or C toolchain).
 
 Why not scikit-sundae's Python API: it calls the right-hand side through Python at every
-evaluation (measured 1.2-1.4 s per 20 s run, ``../shared/design/SOLVERS.md``). Here the
+evaluation (measured 1.2-1.4 s per 20 s run, ``docs/solver.md``). Here the
 right-hand side, the quadratures and the root function are numba ``cfunc`` pointers that CVODE
 calls directly, so Python is crossed only at output times and events.
 

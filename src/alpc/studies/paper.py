@@ -2,7 +2,7 @@
 
 Each study varies one parameter of the ``paper`` set, the others at the paper's defaults:
 stroke 700/900/1100 mm, area ratio 6/8/10, orifice 2.5/3.0/3.5 mm, input pressure
-0.5/0.6/0.7 MPa (MODEL.md 6.1). ``run_study`` runs the paper's values and a finer grid through
+0.5/0.6/0.7 MPa (docs/theory/expected_trends.md#the-papers-claims). ``run_study`` runs the paper's values and a finer grid through
 :func:`alpc.studies.runner.run_designs` (parallel, optionally on Dask) and keeps the time curves of the
 paper's values for the figures. Nothing is tuned per study.
 """

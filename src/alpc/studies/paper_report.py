@@ -70,7 +70,7 @@ def verdict_stroke(res) -> Verdict:
            f" The trends have the paper's direction{' but are weak (under 2 % over the range)' if weak else ''}."
            " Physical reason: each reversal costs a fixed overhead (dead time, re-pressurising the dead "
            "volumes, motor breakout) that is short against the 2-4 s stroke, while the exhaust blow-down "
-           "of the larger chamber grows with L, so the duty factor barely changes with L (MODEL.md 6.2).")
+           "of the larger chamber grows with L, so the duty factor barely changes with L (docs/theory/expected_trends.md#physical-arguments).")
     return Verdict("1. A longer stroke gives higher average torque and speed, at a diminishing rate, "
                    "and lower variances.", status,
                    f"L = 700/900/1100 mm: mean torque {_fmt(t)} N m (change {rel:+.1%} over the range), "
@@ -95,7 +95,7 @@ def verdict_area_ratio(res) -> Verdict:
     status = "reproduced" if n_ok == 3 else ("partly reproduced" if peak8 or dip8 else "not reproduced")
     why = ""
     if not dip8:
-        why += (" The variance has no first-principles reason to dip at n = 8 (MODEL.md 6.2): in this model "
+        why += (" The variance has no first-principles reason to dip at n = 8 (docs/theory/expected_trends.md#physical-arguments): in this model "
                 "it follows the size of the intra-stroke ramp, which is largest where the flow is largest.")
     if not sharp_ok:
         why += (" The sharp points' presence depends on details (motor breakout, check-valve chatter) the "
@@ -139,7 +139,7 @@ def verdict_input_pressure(res) -> Verdict:
     status = "reproduced" if rising and unchanged else ("partly reproduced" if rising else "not reproduced")
     why = ("" if unchanged else
            " With the accumulator and relief off (the paper-parametric set) nothing caps the pressure peaks, "
-           "so the ramp of each stroke, and with it the variance, grows with p_in; MODEL.md 6.3 found the "
+           "so the ramp of each stroke, and with it the variance, grows with p_in; the prototype (docs/theory/expected_trends.md#prototype-reference-numbers) found the "
            "variance flat only with the relief valve on (1.56 MPa).")
     return Verdict("4. A higher input pressure raises the averages modestly and leaves the variances "
                    "basically unchanged.", status,
@@ -268,7 +268,7 @@ def report_blocks(results: dict, verdicts: list[Verdict]) -> list:
     from alpc.io.report import figure_png
 
     blocks = [("h1", "alpc: the paper's parameter studies"),
-              ("p", f"alpc {__version__}; parameter set 'paper' (accumulator and relief off, MODEL.md 3.13); every "
+              ("p", f"alpc {__version__}; parameter set 'paper' (accumulator and relief off, docs/theory/provenance.md#scenarios); every "
                     "run simulated for the same duration, statistics over the complete cycles after the first. "
                     "Nothing was tuned per study. Criteria: docs/studies.md.")]
     if verdicts:
