@@ -25,6 +25,8 @@ OUTSIDE = re.compile("|".join([r"\b" + "MODEL" + r"\.md", r"\b" + "VEHICLE" + r"
 DOCS_REFERENCE = re.compile(r"(?<![\w/.-])(docs/[\w./-]*?\.md)(?:#([\w-]+))?")
 # Relative Markdown links in .md files: [text](target).
 MARKDOWN_LINK = re.compile(r"\]\(([^()\s]+)\)")
+# A repository path named in a Markdown page: `src/alpc/model/reference.py`, `tests/unit/`.
+REPO_PATH = re.compile(r"(?<![\w/.~-])((?:src|tests|benchmarks|examples)/[\w./-]*[\w/])")
 FENCE = re.compile(r"^\s*(```|~~~)")
 HEADING = re.compile(r"^(#{1,6})\s+(.*?)\s*#*\s*$")
 
@@ -77,7 +79,8 @@ def outside_citations(root: Path, skip: set[Path] = frozenset()) -> list[str]:
 
 
 def broken_references(root: Path, skip: set[Path] = frozenset()) -> list[str]:
-    """Every docs/...md[#anchor] reference, and every relative Markdown link in a .md file, whose
+    """Every docs/...md[#anchor] reference, every relative Markdown link in a .md file, and every
+    repository path (src/..., tests/..., benchmarks/..., examples/...) named in a .md file, whose
     file or heading anchor does not exist."""
     cache: dict[Path, set[str] | None] = {}
 
@@ -107,6 +110,9 @@ def broken_references(root: Path, skip: set[Path] = frozenset()) -> list[str]:
                 in_fence = not in_fence
             if in_fence:
                 continue
+            for match in REPO_PATH.finditer(line):
+                if "*" not in match.group(1) and not (root / match.group(1)).exists():
+                    problems.append(f"{where}: {match.group(1)}: no such file or folder in the repository")
             for match in MARKDOWN_LINK.finditer(line):
                 target = match.group(1)
                 if re.match(r"^[a-z][a-z0-9+.-]*:", target):  # http:, https:, mailto:
@@ -132,7 +138,8 @@ def test_no_citation_points_outside_the_repository():
 def test_every_docs_reference_and_markdown_link_resolves():
     """Oracle: the tree and GitHub's anchor rule. Every docs/...md#anchor in the scanned files,
     and every relative link in a Markdown page, names an existing file and, with an anchor, a
-    heading of that page. Exact: zero broken references."""
+    heading of that page; every source path a Markdown page names exists. Exact: zero broken
+    references."""
     problems = broken_references(ROOT, skip={THIS})
     assert not problems, "broken references:\n" + "\n".join(problems)
 
@@ -162,12 +169,14 @@ def test_github_anchor_rule():
 
 def test_the_checks_find_each_kind_of_broken_reference(tmp_path):
     """Oracle: a made-up tree with one defect of each kind: a citation of the outside design
-    notes, a reference to a missing page, one to a missing anchor, and a broken relative link.
+    notes, a reference to a missing page, one to a missing anchor, a broken relative link and a
+    stale source path.
     Each is reported once; the good references are not. Exact."""
     theory = tmp_path / "docs" / "theory"
     theory.mkdir(parents=True)
     (theory / "page.md").write_text("# Page\n\n## Good section\n\nSee [other](missing.md) and "
-                                    "[here](#good-section) and [there](page.md#no-such).\n")
+                                    "[here](#good-section) and [there](page.md#no-such).\n"
+                                    "Code: `src/mod.py`, `src/gone.py`.\n")
     (tmp_path / "src").mkdir()
     outside = "MODEL" + ".md 3.7"
     (tmp_path / "src" / "mod.py").write_text(
@@ -175,7 +184,8 @@ def test_the_checks_find_each_kind_of_broken_reference(tmp_path):
         "# docs/theory/gone.md#x and docs/theory/page.md#bad-anchor\n")
     assert outside_citations(tmp_path) == [f'src/mod.py:1: """Cites {outside} and docs/theory/page.md#good-section."""']
     problems = broken_references(tmp_path)
-    assert len(problems) == 4, problems
+    assert len(problems) == 5, problems
+    assert any("src/gone.py" in p for p in problems)
     assert any("missing.md" in p and "no file" in p for p in problems)
     assert any("#no-such" in p for p in problems)
     assert any("gone.md" in p and "no file" in p for p in problems)
