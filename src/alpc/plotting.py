@@ -49,7 +49,7 @@ def plot_overview(result, path=None, reversals=True):
                 ax.axvline(r, color="0.6", lw=0.5, ls=":")
     axes[-1].set_xlabel("time [s]")
     s = result.summary()
-    title = f"alpc: parameter set '{result.parameters.name}'"
+    title = f"alpc: parameter set '{result.parameters.label}'"
     if s.get("mean_torque_Nm") is not None:
         title += (f" - mean torque {s['mean_torque_Nm']:.3g} N m, speed {s['mean_speed_rpm']:.4g} r/min, "
                   f"flow {s['mean_flow_lpm']:.3g} L/min over {s['metric_cycles']} cycles")

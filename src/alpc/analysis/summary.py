@@ -6,6 +6,7 @@ from one implementation.
 """
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -14,6 +15,48 @@ from alpc.analysis import design_metrics as dm
 from alpc.analysis import metrics
 
 _SUMMARY_TAGS = {"torque": "Nm", "speed": "rpm", "flow": "lpm", "pressure": "MPa"}  # mean_torque_Nm, ...
+
+
+MIN_REVERSALS = 5  # the first complete cycle is start-up, then at least one more: 5 reversals
+
+
+def no_cycle_note(result, rev) -> tuple[str, dict[str, Any] | None]:
+    """Why a run has no averaging window, and the stall figures [MPa gauge] when the motor did
+    not break away or stopped.
+
+    The load needs the delivery pressure (T_L + T_sm) / D_m (load torque plus motor breakout
+    over the displacement per radian); when the run's delivery pressure never reached it the
+    motor did not break away, and simulating longer cannot help."""
+    from alpc.model.derived import derived_quantities
+
+    duration = float(result.t[-1])
+    head = (f"no complete working cycle after the first one: {len(rev)} valve reversal{'' if len(rev) == 1 else 's'} "
+            f"in {duration:g} s")
+    d = derived_quantities(result.parameters)
+    pset = result.parameters
+    reached = float(result.signals["delivery_pressure"].max())
+    speed = result.signals["motor_speed"]
+    stall = {"delivery_pressure_reached_MPa": reached * 1e-6, "load_needs_MPa": d["breakout_pressure"] * 1e-6,
+             "static_limit_MPa": d["stall_pressure"] * 1e-6}
+    needs = (f"the load needs {d['breakout_pressure'] * 1e-6:.3g} MPa ((load torque "
+             f"{pset.quantity_text('load.external_torque')} + breakout {pset.quantity_text('motor.breakout_torque')}) "
+             f"/ displacement {pset.quantity_text('motor.displacement')}); the convertor delivers at most about "
+             f"{d['stall_pressure'] * 1e-6:.3g} MPa at rest (supply pressure x area ratio less friction)")
+    if reached < d["breakout_pressure"]:
+        stall["state"] = "did not break away"
+        return (f"{head}: the motor did not break away: the delivery pressure reached {reached * 1e-6:.3g} MPa "
+                f"gauge, {needs}; lower the load or raise the supply pressure or area ratio", stall)
+    if speed.max() > 0 and speed[-1] < 0.01 * speed.max() and len(rev) < 2:
+        stall["state"] = "stopped"
+        stopped = float(result.t[np.flatnonzero(speed >= 0.01 * speed.max())[-1]])
+        return (f"{head}: the motor broke away but stopped at t = {stopped:.3g} s: the delivery pressure "
+                f"reached {reached * 1e-6:.3g} MPa gauge, {needs}; lower the load or raise the supply "
+                f"pressure or area ratio", stall)
+    # still working, only slowly: how long would MIN_REVERSALS take at the pace seen so far
+    pace = (rev[-1] / len(rev)) if rev else duration
+    longer = max(2.0 * duration, 1.2 * pace * (MIN_REVERSALS + 1))
+    return (f"{head}; averages need at least {MIN_REVERSALS} (simulate longer, e.g. --duration {math.ceil(longer):d}s)",
+            None)
 
 
 def summarize(result) -> dict[str, Any]:
@@ -42,8 +85,9 @@ def summarize(result) -> dict[str, Any]:
         out["air_mass_per_cycle_kg"] = dm.air_mass_per_cycle(result)
         out["efficiency_shaft_over_air_exergy"] = dm.efficiency_load_over_air_exergy(result)
     else:
-        out["note"] = (f"no complete working cycle after the first one: {len(rev)} valve reversals in "
-                       f"{result.t[-1]:g} s; averages need at least 5 (simulate longer, e.g. --duration 30s)")
+        out["note"], stall = no_cycle_note(result, rev)
+        if stall:
+            out["stall"] = stall
         for key, tag in _SUMMARY_TAGS.items():
             out[f"mean_{key}_{tag}"] = None
             out[f"variance_{key}"] = None
@@ -55,7 +99,8 @@ def summarize(result) -> dict[str, Any]:
                              "pressure": "MPa^2"}
     out["solver"] = dict(result.statistics)
     out["scenario"] = result.scenario.to_dict()
-    out["parameter_set"] = result.parameters.name
+    out["parameter_set"] = result.parameters.label  # "paper + 2 changes" when changed
+    out["changed_parameters"] = {n: result.parameters.quantity_text(n) for n in result.parameters.changes}
     out["parameter_source"] = dict(result.parameters.source)
     out["parameters"] = result.parameters.to_dict()
     out["alpc_version"] = result.version

@@ -10,6 +10,7 @@ building the parser (``alpc --help``) costs no numba, pint or pandas.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
 from alpc.cli import data, params, simulate, study, sweep
@@ -32,9 +33,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_NEGATIVE_VALUE = re.compile(r"-\.?\d")  # "-5s", "-0.5MPa", "-.5": a value, never an option
+
+
+def attach_negative_values(argv: list[str]) -> list[str]:
+    """``["--duration", "-5s"]`` -> ``["--duration=-5s"]``.
+
+    argparse takes a token starting with '-' for an option unless it is a bare number, so
+    ``--duration -5s`` would fail as "expected one argument"; no alpc option starts with a digit,
+    so such a token is the value of the long option before it (and is then range-checked)."""
+    out: list[str] = []
+    for token in argv:
+        prev = out[-1] if out else ""
+        if (_NEGATIVE_VALUE.match(token) and prev.startswith("--") and prev != "--" and "=" not in prev):
+            out[-1] = f"{prev}={token}"
+        else:
+            out.append(token)
+    return out
+
+
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(attach_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         return args.func(args)
     except SolverError as exc:

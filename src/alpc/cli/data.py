@@ -88,7 +88,7 @@ def _cmd_validate(args) -> int:
     with staged_output(args.out) as stage:
         write_comparison(comparison, stage, figures=not args.no_plot)
     print(f"alpc validate: {measurement.describe()}")
-    print(f"  parameter set '{pset.name}'; time offset {comparison.alignment.offset:.4f} s "
+    print(f"  parameter set '{pset.label}'; time offset {comparison.alignment.offset:.4f} s "
           f"({comparison.alignment.method}); sensors: {sensor.describe()}")
     print(f"  {'signal':18s} {'unit':12s} {'RMSE':>10s} {'NRMSE':>8s} {'R2':>8s} {'mean error':>11s}")
     for row in comparison.metrics_table():

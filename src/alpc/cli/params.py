@@ -26,7 +26,7 @@ def _cmd_params_list(args) -> int:
 def _cmd_params_show(args) -> int:
     pset = load_parameters(args)
     rows = pset.rows()
-    print(f"# parameter set '{pset.name}': {pset.source.get('title', '')}")
+    print(f"# parameter set '{pset.label}': {pset.source.get('title', '')}")
     if pset.source.get("citation"):
         print(f"# source: {pset.source['citation']}")
     widths = [max(len(r[k]) for r in rows) for k in ("name", "value", "unit", "range")]

@@ -28,7 +28,7 @@ def _cmd_simulate(args) -> int:
     with staged_output(args.out) as stage:
         write_result(result, stage, plot=not args.no_plot)
     s = result.summary()
-    print(f"alpc {result.version}: parameter set '{pset.name}', {scenario.duration:g} s simulated in "
+    print(f"alpc {result.version}: parameter set '{pset.label}', {scenario.duration:g} s simulated in "
           f"{s['solver']['wall_time_s']:.3f} s ({s['solver']['steps']} steps, {s['solver']['reversals']} reversals)")
     if s.get("mean_torque_Nm") is not None:
         print(f"  over {s['metric_cycles']} cycles after start-up (period {s['cycle_period_s']:.3f} s):")

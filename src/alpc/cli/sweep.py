@@ -57,7 +57,7 @@ def cmd_sweep(args) -> int:
         except (ParameterError, ScenarioError) as exc:
             raise type(exc)(f"{spec.origin}: {exc}") from None
         print(f"alpc sweep {spec.origin}: {len(spec.designs)} designs ({how}) over {names}; base set "
-              f"'{spec.base.name}', {spec.scenario.duration:g} s each; all valid (dry run, nothing run)")
+              f"'{spec.base.label}', {spec.scenario.duration:g} s each; all valid (dry run, nothing run)")
         return 0
     try:
         frame = run_designs(spec.base, list(spec.designs), spec.scenario, workers=workers, scheduler=args.scheduler,

@@ -405,9 +405,9 @@ def plot_overlay(time, traces: Mapping[str, np.ndarray], name: str, unit: str, p
 def comparison_blocks(comparison: Comparison, figures: bool = True, heading: str = "Validation") -> list:
     """The report of a :class:`Comparison` as blocks for :mod:`alpc.io.report`."""
     m, r = comparison.measurement, comparison.result
-    blocks = [("h1", f"{heading}: {r.parameters.name} against {m.path}"),
+    blocks = [("h1", f"{heading}: {r.parameters.label} against {m.path}"),
               ("p", f"Data: {m.describe()}; sha256 {m.sha256}."),
-              ("p", f"Model: parameter set '{r.parameters.name}', alpc {r.version}; simulated "
+              ("p", f"Model: parameter set '{r.parameters.label}', alpc {r.version}; simulated "
                     f"{r.scenario.duration:g} s at {r.scenario.output_step * 1e3:.3g} ms output step."),
               ("p", f"Sensor model: {comparison.sensor.describe()}."),
               ("p", f"Alignment: time offset (measured - simulated) {comparison.alignment.offset:.4f} s by "
@@ -457,7 +457,7 @@ def cycle_blocks(comparison: Comparison) -> list:
 def comparison_record(comparison: Comparison) -> dict:
     """JSON-ready metrics, alignment and cycle statistics of a comparison."""
     out = {"data_file": comparison.measurement.path, "data_sha256": comparison.measurement.sha256,
-           "parameter_set": comparison.result.parameters.name, "alpc_version": comparison.result.version,
+           "parameter_set": comparison.result.parameters.label, "alpc_version": comparison.result.version,
            "sensor_model": comparison.sensor.describe(),
            "alignment": {"time_offset_s": comparison.alignment.offset, "method": comparison.alignment.method,
                          "score": comparison.alignment.score, "detail": comparison.alignment.detail},

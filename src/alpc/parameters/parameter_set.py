@@ -97,7 +97,9 @@ class ParameterSet:
 
     ``values`` maps dotted names to SI floats (or bools, choice strings, "auto");
     ``origins`` says where each value came from (a file, ``--set``, Python);
-    ``source`` is the set's provenance table (name, title, citation, notes).
+    ``source`` is the set's provenance table (name, title, citation, notes);
+    ``changes`` names the parameters changed by :meth:`with_values` since the set was loaded
+    (its base set ``name``), so a modified set never passes for its base (:attr:`label`).
     Index with ``pset["converter.stroke"]`` to get the SI value [m].
     """
 
@@ -106,8 +108,10 @@ class ParameterSet:
     origins: Mapping[str, str]
     source: Mapping[str, Any] = field(default_factory=dict)
     provenance: Mapping[str, str] = field(default_factory=dict)
+    changes: tuple[str, ...] = ()
 
     def __post_init__(self):
+        object.__setattr__(self, "changes", tuple(self.changes))
         object.__setattr__(self, "values", MappingProxyType(dict(self.values)))
         object.__setattr__(self, "origins", MappingProxyType(dict(self.origins)))
         object.__setattr__(self, "source", MappingProxyType(dict(self.source)))
@@ -126,14 +130,32 @@ class ParameterSet:
         are SI when ``numbers_are_si`` (the Python API), rejected for dimensional parameters
         otherwise (files and the command line)."""
         values, origins, provenance = dict(self.values), dict(self.origins), dict(self.provenance)
+        changed = list(self.changes)
         for name, raw in changes.items():
             spec = SPECS_BY_NAME.get(name)
             if spec is None:
                 raise _unknown(name, origin)
-            values[name] = _convert(spec, raw, origin, numbers_are_si)
+            value = _convert(spec, raw, origin, numbers_are_si)
+            if value == values[name] and name not in changed:
+                continue  # the same value again: no change, the base's origin and evidence stand
+            values[name] = value
             origins[name] = origin
             provenance.pop(name, None)
-        return ParameterSet(self.name, values, origins, self.source, provenance)
+            if name not in changed:
+                changed.append(name)
+        return ParameterSet(self.name, values, origins, self.source, provenance, tuple(changed))
+
+    @property
+    def label(self) -> str:
+        """``"paper"``, or ``"paper + 2 changes"`` for a set changed by :meth:`with_values`: the
+        name to print and title figures with."""
+        n = len(self.changes)
+        return self.name if n == 0 else f"{self.name} + {n} change{'s' if n > 1 else ''}"
+
+    def changes_text(self) -> str:
+        """``"converter.stroke = 1100 mm (from --set), ..."``: the changes with their values."""
+        return ", ".join(f"{n} = {self.quantity_text(n)}" + (f" (from {self.origins[n]})" if self.origins.get(n) else "")
+                         for n in self.changes)
 
     def quantity_text(self, name: str) -> str:
         """The value of ``name`` as text with its display unit (``"900 mm"``)."""
@@ -160,7 +182,12 @@ class ParameterSet:
     def to_toml(self) -> str:
         """The whole set as a TOML parameter file that :func:`load_parameter_file` reads back."""
         lines = ["[source]"]
-        for key, value in self.source.items():
+        source = dict(self.source)
+        if self.changes:  # read back, this file is its own base: its name and notes say what changed
+            source["name"] = self.label
+            note = f"{self.name} with {self.changes_text()}"
+            source["notes"] = f"{str(source['notes']).rstrip('. ')}; {note}" if source.get("notes") else note
+        for key, value in source.items():
             if key != "extends":
                 lines.append(f"{key} = {_toml_value(value)}")
         section = None

@@ -13,6 +13,38 @@ import re
 from alpc.errors import ParameterError
 
 _ANGLE_WORDS = re.compile(r"(rev|revolution|turn|rad|radian|deg|degree|cycle)\b|\br\b")
+# "Nm", "N.m" and "N·m" are how torques are written on data sheets; pint reads "Nm" as its
+# obscure "number_meter" ([length]/[mass]) and cannot be told otherwise without redefining a
+# built-in unit, so the text is rewritten to "N*m" (with an SI prefix kept: kNm -> kN*m).
+_NEWTON_METRE = re.compile(r"(?<![A-Za-z_])([kMG]?)N\s*(?:[.\u00b7\u22c5]\s*)?m(?![A-Za-z_])")
+
+# What a value of each stored SI unit is, for the "expected ..." part of a wrong-unit message.
+_KIND = {"m": "a length", "m^2": "an area", "m^3": "a volume", "Pa": "a pressure", "N": "a force",
+         "N*m": "a torque", "K": "a temperature", "s": "a time", "kg": "a mass", "m/s": "a speed",
+         "rad/s": "an angular speed", "kg*m^2": "a moment of inertia", "kg/m^3": "a density"}
+
+
+def normalise_unit_text(text: str) -> str:
+    """``"1000Nm"``, ``"1000 N.m"``, ``"1000 N·m"`` -> ``"1000 N*m"`` (newton metres); other text
+    is returned unchanged."""
+    return _NEWTON_METRE.sub(lambda m: f"{m.group(1)}N*m", text)
+
+
+def describe_quantity(quantity) -> str:
+    """``"1000 nanometer [length]"``: what pint made of a text, for error messages."""
+    dims = str(quantity.dimensionality)
+    dims = "dimensionless" if dims == "dimensionless" else dims
+    return f"{quantity.magnitude:g} {quantity.units} [{dims.strip('[]')}]" if dims.count("[") == 1 \
+        else f"{quantity.magnitude:g} {quantity.units} ({dims})"
+
+
+def expected_text(spec) -> str:
+    """``"a torque [N*m]"``, ``"a length [mm]"``, ``"a plain number"``: what ``spec`` wants."""
+    if not spec.si_unit:
+        return "a plain number"
+    if spec.needs_angle:
+        return f"a quantity per revolution [{spec.display_unit}]"
+    return f"{_KIND.get(spec.si_unit, 'a quantity')} [{spec.display_unit}]"
 
 
 @functools.lru_cache(maxsize=1)
@@ -49,7 +81,7 @@ def to_si(text_or_number, spec, origin: str) -> float:
         return float(text_or_number)
     if not isinstance(text_or_number, str):
         raise ParameterError(f"{spec.name} = {text_or_number!r} is not a number or a quantity string{where}")
-    text = text_or_number.strip()
+    text = normalise_unit_text(text_or_number.strip())
     ureg = registry()
     try:
         quantity = ureg.Quantity(text)
@@ -70,8 +102,8 @@ def to_si(text_or_number, spec, origin: str) -> float:
     try:
         value = float(quantity.to(target).magnitude)
     except pint.errors.DimensionalityError:
-        raise ParameterError(f"{spec.name} = {text!r} has the wrong unit; expected a quantity in "
-                             f"{spec.display_unit or 'no unit'}{where}") from None
+        raise ParameterError(f"{spec.name} = {text_or_number.strip()!r} has the wrong unit: it was read as "
+                             f"{describe_quantity(quantity)}; expected {expected_text(spec)}{where}") from None
     return value
 
 
@@ -96,14 +128,26 @@ def format_quantity(value: float, spec) -> str:
 
 
 def to_seconds(value, label: str, error=ParameterError) -> float:
-    """A time given as ``"20 s"``, ``"500ms"``, ``"20"`` or a number (seconds) -> seconds.
-    ``label`` names the option or key in the message; ``error`` is the exception raised."""
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return float(value)
+    """A time given with its unit, ``"20 s"`` or ``"500ms"`` -> seconds [s].
+
+    The rule is the parameters' rule: a dimensioned value always says its unit, so a bare
+    ``20`` (or ``"20"``) is refused rather than taken as seconds. ``label`` names the option or
+    key in the message (``--duration``); ``error`` is the exception raised."""
+    shown = str(value).strip()
+    if isinstance(value, bool):
+        raise error(f"{label} = {value!r} must be a time such as 20s or 500ms")
+    if isinstance(value, (int, float)):
+        raise error(f"{label} = {value!r} has no unit; write \"{value:g} s\" (a time such as 20s or 500ms)")
     try:
-        quantity = registry().Quantity(str(value).strip())
-        if not hasattr(quantity, "to") or quantity.dimensionless:  # a bare number: seconds
-            return float(getattr(quantity, "magnitude", quantity))
-        return float(quantity.to("s").magnitude)
+        quantity = registry().Quantity(shown)
     except Exception:
-        raise error(f"{label} {value!r} must be a time such as 20 s or 500 ms") from None
+        raise error(f"{label} = {shown!r} must be a time such as 20s or 500ms") from None
+    if not hasattr(quantity, "to") or quantity.dimensionless:  # a bare number
+        raise error(f"{label} = {shown} has no unit; write {shown}s (a time such as 20s or 500ms)")
+    import pint
+
+    try:
+        return float(quantity.to("s").magnitude)
+    except pint.errors.DimensionalityError:
+        raise error(f"{label} = {shown!r} must be a time such as 20s or 500ms; it was read as "
+                    f"{describe_quantity(quantity)}") from None

@@ -53,7 +53,7 @@ class Design:
     position: int
     design_id: str
     changes: Mapping[str, Any]
-    parameters: tuple  # (name, values, origins, source, provenance) for ParameterSet(*parameters)
+    parameters: tuple  # (name, values, origins, source, provenance, changes) for ParameterSet(*parameters)
 
     def parameter_set(self) -> ParameterSet:
         return ParameterSet(*self.parameters)
@@ -95,7 +95,8 @@ def prepare_designs(base: ParameterSet, designs: Sequence[Mapping[str, Any]]) ->
             raise ParameterError(f"design {position} ({_describe(design)}): {exc}") from None
         changes = {name: pset[name] for name in design}
         names.update(dict.fromkeys(design))
-        state = (pset.name, dict(pset.values), dict(pset.origins), dict(pset.source), dict(pset.provenance))
+        state = (pset.name, dict(pset.values), dict(pset.origins), dict(pset.source), dict(pset.provenance),
+                 tuple(pset.changes))
         prepared.append(Design(position, make_design_id(position, changes, len(designs)), changes, state))
     return list(names), prepared
 

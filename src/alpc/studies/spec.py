@@ -202,7 +202,7 @@ def lhs_designs(ranges, samples: int, seed: int = DEFAULT_SEED) -> list[dict[str
 def _seconds(raw, where: str) -> float:
     from alpc.parameters.units import to_seconds
 
-    return to_seconds(raw, f"{where} =", ScenarioError)
+    return to_seconds(raw, where, ScenarioError)
 
 
 def parse_scenario(table, origin: str, duration: float | None = None) -> Scenario:
