@@ -1,0 +1,86 @@
+"""What a new user trips over, end to end through alpc.cli.main: one unit rule for every option,
+negative values refused by the range check (not by argparse), a stalled motor explained, and a
+changed set labelled as changed. Oracles: the error contract (one line, exit 2, nothing written),
+the static torque balance of the motor (breakout pressure = (T_L + T_sm) / D_m, exact to the
+printed 3 significant digits) and the run's own delivery pressure."""
+import json
+import math
+
+import pytest
+
+from alpc import cli
+from alpc.parameters import load_parameter_set
+
+
+def _one_line_error(capsys, code):
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    return err
+
+
+@pytest.mark.parametrize("argv, fragments", [
+    (["--duration", "-5s"], ["duration = -5", "must be > 0 s"]),
+    (["--output-step", "-1ms"], ["output_step = -0.001", "must be > 0 s"]),
+    (["--duration", "20"], ["--duration = 20 has no unit; write 20s"]),
+    (["--output-step", "1"], ["--output-step = 1 has no unit; write 1s"]),
+    (["--set", "load.external_torque=1000"], ["has no unit"]),
+    (["--set", "load.external_torque=5kg"], ["read as 5 kilogram [mass]", "expected a torque"]),
+])
+def test_units_and_signs_follow_one_rule(tmp_path, capsys, argv, fragments):
+    """Oracle: the error contract: one line naming the option or parameter and the value, exit 2,
+    nothing written (a negative time reaches the range check instead of failing as an option)."""
+    out = tmp_path / "out"
+    err = _one_line_error(capsys, cli.main(["simulate", "--out", str(out), "--no-plot", *argv]))
+    for fragment in fragments:
+        assert fragment in err
+    assert not out.exists()
+
+
+def test_a_stalled_motor_says_why(tmp_path, capsys):
+    """Oracle: static torque balance on the motor: it cannot turn while D_m p < T_L + T_sm; with
+    T_L = 10 N m, T_sm = 0.5 N m and D = 10 cm^3/rev the load needs 2 pi 10.5 / 10e-6 Pa =
+    6.597 MPa, above what 0.6 MPa x area ratio 8 can deliver, so no duration helps."""
+    out = tmp_path / "stall"
+    assert cli.main(["simulate", "--out", str(out), "--no-plot", "--set", "load.external_torque=10Nm",
+                     "--duration", "30s"]) == 0
+    printed = capsys.readouterr().out
+    assert "did not break away" in printed and "simulate longer" not in printed
+    pset = load_parameter_set("paper")
+    needs = 2 * math.pi * (10.0 + pset["motor.breakout_torque"]) / pset["motor.displacement"] * 1e-6
+    assert f"the load needs {needs:.3g} MPa" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    stall = summary["stall"]
+    assert stall["state"] == "did not break away"
+    assert stall["load_needs_MPa"] == pytest.approx(needs, rel=1e-9)
+    assert stall["delivery_pressure_reached_MPa"] == pytest.approx(summary["peak_pressure_whole_run_MPa"])
+    assert stall["delivery_pressure_reached_MPa"] < stall["load_needs_MPa"]
+    assert f"the delivery pressure reached {stall['delivery_pressure_reached_MPa']:.3g} MPa" in summary["note"]
+
+
+def test_a_changed_set_is_labelled_everywhere(tmp_path, capsys):
+    """Oracle: the two --set changes, named in the console, summary.json, the figure title and
+    parameters.toml (read back, it is its own base with the label as name and no changes)."""
+    out = tmp_path / "run"
+    assert cli.main(["simulate", "--out", str(out), "--duration", "12s", "--set", "converter.stroke=1100mm",
+                     "--set", "supply.pressure=0.7MPa", "--set", "converter.area_ratio=8"]) == 0
+    assert "parameter set 'paper + 2 changes'" in capsys.readouterr().out  # area ratio 8 is no change
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["parameter_set"] == "paper + 2 changes"
+    assert summary["changed_parameters"] == {"converter.stroke": "1100 mm", "supply.pressure": "0.7 MPa"}
+    back = load_parameter_set(out / "parameters.toml")
+    assert back.name == "paper + 2 changes" and back.changes == () and back.label == back.name
+    assert "converter.stroke = 1100 mm (from --set)" in back.source["notes"]
+    assert back["converter.stroke"] == pytest.approx(1.1)
+
+
+def test_overview_title_names_the_changes(tmp_path):
+    """Oracle: the label of the set that made the result."""
+    import alpc
+
+    result = alpc.simulate(alpc.load_parameter_set("paper").with_values({"converter.stroke": "1000 mm"}),
+                           duration=2.0, output_step=5e-3)
+    fig = result.plot()
+    assert "parameter set 'paper + 1 change'" in fig._suptitle.get_text()
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
