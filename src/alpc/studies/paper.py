@@ -8,6 +8,7 @@ paper's values for the figures. Nothing is tuned per study.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,6 +30,7 @@ class StudyDefinition:
 
     key: str
     parameter: str
+    symbol: str
     unit: str
     paper_values: tuple[float, ...]
     fine_grid: tuple[float, float, int]
@@ -42,15 +44,31 @@ class StudyDefinition:
 
 
 STUDIES: dict[str, StudyDefinition] = {s.key: s for s in (
-    StudyDefinition("stroke", "converter.stroke", "mm", (700.0, 900.0, 1100.0), (500.0, 1500.0, 11),
+    StudyDefinition("stroke", "converter.stroke", "L", "mm", (700.0, 900.0, 1100.0), (500.0, 1500.0, 11),
                     "Figures 7-8", "Figures 9-10", "piston stroke L"),
-    StudyDefinition("area_ratio", "converter.area_ratio", "", (6.0, 8.0, 10.0), (4.0, 14.0, 11),
+    StudyDefinition("area_ratio", "converter.area_ratio", "n", "", (6.0, 8.0, 10.0), (4.0, 14.0, 11),
                     "Figures 11-12", "Figures 13-14", "area ratio n"),
-    StudyDefinition("orifice", "hydraulics.orifice_diameter", "mm", (2.5, 3.0, 3.5), (2.0, 4.5, 11),
+    StudyDefinition("orifice", "hydraulics.orifice_diameter", "R", "mm", (2.5, 3.0, 3.5), (2.0, 4.5, 11),
                     "Figures 15-16", "Figures 17-18", "oil orifice R"),
-    StudyDefinition("input_pressure", "supply.pressure", "MPa", (0.5, 0.6, 0.7), (0.4, 0.8, 9),
+    StudyDefinition("input_pressure", "supply.pressure", "p_in", "MPa", (0.5, 0.6, 0.7), (0.4, 0.8, 9),
                     "Figures 19-20", "Figures 21-22", "input pressure p_in (gauge)"),
 )}
+
+
+#: Two grid values closer than this (relative) are one design: 0.5 + 0.1 MPa and 0.6 MPa differ
+#: only by rounding (0.6000000000000001), far below any physical difference.
+SAME_VALUE_RTOL = 1e-9
+
+
+def unique_values(values, prefer=()) -> tuple[float, ...]:
+    """``values`` sorted, with values within :data:`SAME_VALUE_RTOL` of each other kept once
+    (as the one in ``prefer``, e.g. the paper's exact value, when there is one)."""
+    kept: list[float] = []
+    for v in sorted(float(x) for x in values):
+        if kept and math.isclose(v, kept[-1], rel_tol=SAME_VALUE_RTOL, abs_tol=0.0):
+            continue
+        kept.append(v)
+    return tuple(next((float(p) for p in prefer if math.isclose(p, v, rel_tol=SAME_VALUE_RTOL)), v) for v in kept)
 
 
 def _quantity(value: float, unit: str) -> str:
@@ -101,11 +119,27 @@ class StudyResult:
     values: tuple[float, ...]
     paper_values: tuple[float, ...]
     curves: dict = field(default_factory=dict)  # SI value -> Result
+    scenario: object = None  # the Scenario every run of the study used
 
     def parameter_column(self) -> str:
         from alpc.studies.runner import parameter_column
 
         return parameter_column(self.study.parameter)
+
+
+def paper_values_si(study: StudyDefinition) -> tuple[float, ...]:
+    """The paper's values of ``study`` in SI."""
+    factor = to_si(f"1 {study.unit}", study.spec, "") if study.unit else 1.0
+    return tuple(v * factor for v in study.paper_values)
+
+
+def default_values(study: StudyDefinition, fine: bool = True) -> tuple[float, ...]:
+    """The values a study runs by default [SI]: the paper's, plus the fine grid if ``fine``, each
+    design once (:func:`unique_values`)."""
+    paper = paper_values_si(study)
+    factor = paper[0] / study.paper_values[0]
+    grid = tuple(np.linspace(*study.fine_grid[:2], study.fine_grid[2]) * factor) if fine else ()
+    return unique_values(paper + grid, prefer=paper)
 
 
 def run_study(key: str, values=None, fine: bool = True, base: ParameterSet | str = "paper",
@@ -118,18 +152,17 @@ def run_study(key: str, values=None, fine: bool = True, base: ParameterSet | str
 
     study = STUDIES[key]
     base = base if isinstance(base, ParameterSet) else load_parameter_set(base)
-    factor = to_si(f"1 {study.unit}", study.spec, "") if study.unit else 1.0
-    paper = tuple(v * factor for v in study.paper_values)
+    paper = paper_values_si(study)
     if values is None:
-        grid = tuple(np.linspace(*study.fine_grid[:2], study.fine_grid[2]) * factor) if fine else ()
-        values = tuple(sorted(set(np.round(paper + grid, 12))))
+        values = default_values(study, fine)
         curve_values = paper if curve_values is None else curve_values
     else:
-        values = tuple(float(v) for v in values)
+        values = unique_values(values, prefer=paper)
         if curve_values is None:
             curve_values = values if len(values) <= 5 else ()
     scenario = Scenario(duration=duration)
     table = run_designs(base, [{study.parameter: v} for v in values], scenario=scenario, workers=workers,
                         scheduler=scheduler, dask_local=dask_local, progress=progress)
     curves = {v: simulate(base.with_values({study.parameter: v}), scenario) for v in curve_values}
-    return StudyResult(study, table, values, tuple(v for v in paper if any(np.isclose(v, values))), curves)
+    return StudyResult(study, table, values, tuple(v for v in paper if any(np.isclose(v, values))), curves,
+                       scenario)

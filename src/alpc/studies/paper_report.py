@@ -194,23 +194,70 @@ def _pyplot():
     return plt
 
 
+CURVE_CYCLES = 2  # cycles shown per design after the start-up cycle, as in the paper's time figures
+
+
+def curve_label(res, value: float) -> str:
+    """``"p_in = 0.5 MPa (gauge)"``, ``"n = 8"``: the study symbol, the value in the study's unit
+    and the pressure reference where there is one."""
+    st = res.study
+    text = f"{st.symbol} = {value / _display_factor(res):g} {st.unit}".strip()
+    return f"{text} ({st.spec.pressure_reference})" if st.spec.pressure_reference else text
+
+
+def curve_window(result, cycles: int = CURVE_CYCLES) -> tuple[float, float]:
+    """The time span [s] drawn for one design: ``cycles`` complete cycles after the start-up
+    cycle (the averaging window's first ones), or the whole run when it has none."""
+    from alpc.analysis.design_metrics import window_cycles
+
+    windows = window_cycles(result)
+    if not windows:
+        return float(result.t[0]), float(result.t[-1])
+    return windows[0][0], windows[min(cycles, len(windows)) - 1][1]
+
+
 def plot_curves(res):
-    """Torque and speed over time for each curve value (as the paper's time-curve figures)."""
+    """Torque and speed over time, one row per curve value (as the paper's time-curve figures):
+    each row shows a few cycles after start-up, on axes shared down each column and scaled to
+    those cycles, so the start-up spike (stated in the panel) does not flatten the working cycles."""
     plt = _pyplot()
-    fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
-    factor = _display_factor(res)
-    for value, result in sorted(res.curves.items()):
-        label = f"{res.study.title.split()[-1]} = {value / factor:g} {res.study.unit}".strip()
-        axes[0].plot(result.t, result["output_torque"], lw=0.8, label=label)
-        axes[1].plot(result.t, result.display("motor_speed")[0], lw=0.8, label=label)
-    axes[0].set_ylabel("output torque [N m]")
-    axes[1].set_ylabel("motor speed [r/min]")
-    axes[1].set_xlabel("time [s]")
-    axes[1].set_xlim(0, min(30.0, max(r.t[-1] for r in res.curves.values())))
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="lower right")
-    fig.suptitle(f"{res.study.title}: torque and speed ({res.study.figures_curves} of the paper)", fontsize=10)
+    items = sorted(res.curves.items())
+    fig, axes = plt.subplots(len(items), 2, figsize=(11, 2.3 * len(items) + 1.0), squeeze=False,
+                             sharey="col")
+    spans, peaks = {}, []
+    for row, (value, result) in enumerate(items):
+        a, b = spans[value] = curve_window(result)
+        inside = (result.t >= a) & (result.t <= b)
+        for col, (name, unit) in enumerate((("output_torque", "N m"), ("motor_speed", "r/min"))):
+            y = result.display(name)[0]
+            ax = axes[row, col]
+            ax.plot(result.t[inside], y[inside], lw=0.9, color=f"C{row}")
+            ax.set_xlim(a, b)
+            ax.set_title(f"{curve_label(res, value)}: {'output torque' if col == 0 else 'motor speed'}",
+                         fontsize=9, loc="left")
+            ax.set_ylabel(f"[{unit}]")
+            ax.grid(alpha=0.3)
+            before = y[result.t < a]
+            if before.size:
+                k = int(np.argmax(before))
+                peaks.append((ax, col, before[k], unit, result.t[k]))
+    for col in range(2):  # shared y range: the shown cycles of every design, with a margin
+        lows, highs = [], []
+        for value, result in items:
+            a, b = spans[value]
+            y = result.display(("output_torque", "motor_speed")[col])[0][(result.t >= a) & (result.t <= b)]
+            lows.append(y.min())
+            highs.append(y.max())
+        low, high = min(lows), max(highs)
+        pad = 0.06 * (high - low or abs(high) or 1.0)
+        axes[0, col].set_ylim(min(0.0, low - pad), high + pad)
+        axes[-1, col].set_xlabel("time [s]")
+    for ax, col, peak, unit, when in peaks:  # the start-up spike is off the scale: say how high it was
+        if peak > axes[0, col].get_ylim()[1]:
+            ax.text(0.99, 0.04, f"start-up peak {peak:.4g} {unit} at {when:.2g} s (off scale)",
+                    transform=ax.transAxes, ha="right", va="bottom", fontsize=7, color="0.35")
+    fig.suptitle(f"{res.study.title}: torque and speed over {CURVE_CYCLES} cycles after start-up "
+                 f"({res.study.figures_curves} of the paper)", fontsize=10)
     fig.tight_layout()
     return fig
 
@@ -261,6 +308,26 @@ def _table_block(res):
     return ("table", headers, rows)
 
 
+def provenance_text(results: dict) -> str:
+    """When and how the studies were run, and what the verdicts can and cannot say: the paper's
+    figures are not available here, so magnitudes are not compared, only directions and shapes."""
+    from datetime import datetime, timezone
+
+    scenarios = {repr(r.scenario): r.scenario for r in results.values() if r.scenario is not None}
+    if len(scenarios) == 1:
+        sc = next(iter(scenarios.values()))
+        scenario = (f"every run {sc.duration:g} s simulated, output step {sc.output_step * 1e3:g} ms, "
+                    f"rtol {sc.rtol:g}, atol {sc.atol:g}")
+    else:
+        scenario = "scenarios: " + "; ".join(f"{k} {r.scenario.duration:g} s" for k, r in results.items()
+                                             if r.scenario is not None)
+    return (f"Run on {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC; {scenario}; studies: "
+            f"{', '.join(r.study.title for r in results.values())}. The paper's figures (their data) are "
+            "not available to this project, so the magnitudes of torque, speed and their variances are not "
+            "compared with the paper's: each verdict checks the direction and shape of a trend the paper "
+            "states in words, and the numbers above are this model's.")
+
+
 def report_blocks(results: dict, verdicts: list[Verdict]) -> list:
     """The studies' report as blocks (alpc.io.report): verdicts with their numbers, then per study
     a table and its figures."""
@@ -271,6 +338,7 @@ def report_blocks(results: dict, verdicts: list[Verdict]) -> list:
               ("p", f"alpc {__version__}; parameter set 'paper' (accumulator and relief off, MODEL.md 3.13); every "
                     "run simulated for the same duration, statistics over the complete cycles after the first. "
                     "Nothing was tuned per study. Criteria: docs/studies.md.")]
+    blocks.append(("p", provenance_text(results)))
     if verdicts:
         blocks += [("h2", "The paper's conclusions"), ("table", ["claim", "verdict"], [[v.claim, v.status] for v in verdicts])]
         for v in verdicts:
