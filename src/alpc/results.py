@@ -53,6 +53,12 @@ class Result:
     version: str
     initial_quadratures: dict[str, float] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        # short: the dataclass default would print every array in full
+        label = getattr(self.parameters, "label", getattr(self.parameters, "name", "?"))
+        return (f"<Result of {label!r}: {float(self.t[-1]) if len(self.t) else 0.0:g} s, {len(self.t)} samples, "
+                f"{len(self.reversal_times)} reversals, {len(self.signals)} signals, alpc {self.version}>")
+
     def __getitem__(self, name: str) -> np.ndarray:
         try:
             return self.signals[name]

@@ -84,3 +84,23 @@ def test_overview_title_names_the_changes(tmp_path):
     import matplotlib.pyplot as plt
 
     plt.close(fig)
+
+
+def test_label_counts_changes_relative_to_the_base_set():
+    """Oracle: the changes made: a chain of with_values counts each changed name once, the same
+    value again is no change, and a sweep design (rebuilt from plain data in a worker) keeps them."""
+    from alpc.parameters import ParameterSet
+    from alpc.studies.runner import prepare_designs
+
+    base = load_parameter_set("paper")
+    assert base.label == "paper" and base.changes == ()
+    same = base.with_values({"converter.stroke": base["converter.stroke"]})
+    assert same.label == "paper" and same.origins == base.origins
+    one = base.with_values({"converter.stroke": "1 m"})
+    two = one.with_values({"converter.stroke": "1.1 m", "supply.pressure": "0.7 MPa"})
+    assert one.label == "paper + 1 change"
+    assert two.changes == ("converter.stroke", "supply.pressure") and two.label == "paper + 2 changes"
+    assert "supply.pressure = 0.7 MPa (from python)" in two.changes_text()
+    _, designs = prepare_designs(base, [{"converter.stroke": 1.0}])
+    rebuilt = designs[0].parameter_set()
+    assert isinstance(rebuilt, ParameterSet) and rebuilt.label == "paper + 1 change"

@@ -57,9 +57,11 @@ def test_a_time_needs_a_unit_like_every_dimensioned_value(value, fragment):
     assert fragment in str(info.value)
 
 
-@pytest.mark.parametrize("text, seconds", [("20s", 20.0), ("500 ms", 0.5), ("-5s", -5.0), ("2 min", 120.0)])
+@pytest.mark.parametrize("text, seconds", [("20s", 20.0), ("500 ms", 0.5), ("-5s", -5.0), ("2 min", 120.0),
+                                           ("0", 0.0), (0, 0.0)])
 def test_times_with_units(text, seconds):
-    """Oracle: 1 ms = 1e-3 s, 1 min = 60 s; the sign is kept (the range check refuses it later)."""
+    """Oracle: 1 ms = 1e-3 s, 1 min = 60 s; the sign is kept (the range check refuses it later);
+    zero is zero in every unit, so "--smoothing 0" may stay bare."""
     assert to_seconds(text, "--duration", ScenarioError) == pytest.approx(seconds, rel=1e-12)
 
 

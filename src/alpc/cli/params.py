@@ -7,8 +7,10 @@ from alpc.cli.options import add_parameter_options, load_parameters
 
 def register(sub) -> None:
     params = sub.add_parser("params", help="list or show parameter sets")
-    psub = params.add_subparsers(dest="params_command", required=True)
-    psub.add_parser("list", help="list the built-in parameter sets").set_defaults(func=_cmd_params_list)
+    # `alpc params` alone lists the sets (and says how to see one) instead of an argparse error
+    params.set_defaults(func=_cmd_params_list, hint=True)
+    psub = params.add_subparsers(dest="params_command", metavar="{list,show}")
+    psub.add_parser("list", help="list the built-in parameter sets").set_defaults(func=_cmd_params_list, hint=False)
     show = psub.add_parser("show", help="every parameter with value, unit, range and source")
     add_parameter_options(show, positional=True)
     show.set_defaults(func=_cmd_params_show)
@@ -20,6 +22,8 @@ def _cmd_params_list(args) -> int:
     for name in builtin_set_names():
         pset = load_parameter_set(name)
         print(f"{name:20s} {pset.source.get('title', '')}")
+    if getattr(args, "hint", False):
+        print("(alpc params show NAME|FILE [--set NAME=VALUE] lists every parameter of a set)")
     return 0
 
 

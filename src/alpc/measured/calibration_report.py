@@ -14,7 +14,7 @@ def calibration_blocks(cal, figures: bool = True) -> list:
     """The calibration report as blocks for :mod:`alpc.io.report`."""
     m = cal.after.measurement
     st = cal.statistics
-    blocks = [("h1", f"Calibration of {cal.parameters.source.get('calibrated_from')} to {m.path}"),
+    blocks = [("h1", calibration_title(cal)),
               ("p", f"Data: {m.describe()}; sha256 {m.sha256}."),
               ("p", f"Fitted {', '.join(cal.labels)} to {', '.join(cal.signals)} by {st['method']}: {st['message']} "
                     f"({st['simulations']} simulations). Residuals normalised by each signal's measured "
@@ -54,10 +54,16 @@ def calibration_blocks(cal, figures: bool = True) -> list:
             b, a = cal.before.signals[name], cal.after.signals[name]
             fig = validation.plot_overlay(cal.after.time, {"measured": a.measured, "calibrated": a.simulated,
                                                            "start": b.simulated}, name, a.unit,
-                                          title=f"{name}: measured, calibrated and start values")
+                                          title=f"{validation.readable(name)}: measured, calibrated and start values")
             blocks.append(("img", f"figure_{name}.png", f"{name}: before and after calibration",
                            figure_png(fig)))
     return blocks
+
+
+def calibration_title(cal) -> str:
+    """``"Calibration of paper-experiment to synthetic_run.csv"``: the set and the data file's
+    name (its full path is in the report's Data line)."""
+    return f"Calibration of {cal.parameters.source.get('calibrated_from')} to {Path(cal.after.measurement.path).name}"
 
 
 def _rel(se, est):
@@ -83,6 +89,6 @@ def write_calibration(cal, folder, figures: bool = True) -> list:
 
     folder = Path(folder)
     (folder / "calibrated.toml").write_text(cal.parameters.to_toml(), encoding="utf-8")
-    written = write_report(calibration_blocks(cal, figures), folder, "calibration", "alpc calibration")
+    written = write_report(calibration_blocks(cal, figures), folder, "calibration", f"alpc: {calibration_title(cal)}")
     write_json(folder / "calibration.json", calibration_record(cal))
     return [folder / "calibrated.toml", folder / "calibration.json"] + written

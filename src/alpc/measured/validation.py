@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
+from pathlib import Path
 
 import numpy as np
 
@@ -374,27 +375,34 @@ def validate(measurement, parameters, sensor: SensorModel | None = None, align: 
 # --------------------------------------------------------------------------------------- report
 
 
+def readable(name: str) -> str:
+    """``"motor_speed"`` -> ``"motor speed"``: a signal name as an axis label."""
+    return name.replace("_", " ")
+
+
 def plot_overlay(time, traces: Mapping[str, np.ndarray], name: str, unit: str, path=None, title=None):
     """Measured and simulated traces of one signal over time, a residual panel below (the
-    paper's Figures 5-6 style). ``traces``: label -> values; the first is the measurement."""
+    paper's Figures 5-6 style). ``traces``: label -> values; the first is the measurement, drawn
+    last and thinner so that a close fit never hides it."""
     from alpc.io.figures import pyplot as _pyplot
 
     plt = _pyplot()
     fig, (ax, ax_r) = plt.subplots(2, 1, figsize=(10, 5.2), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
     labels = list(traces)
     reference = traces[labels[0]]
-    styles = [dict(color="0.25", lw=0.8), dict(color="tab:blue", lw=1.2), dict(color="tab:orange", lw=1.0, ls="--")]
+    styles = [dict(color="black", lw=0.6, zorder=3), dict(color="tab:blue", lw=1.6, zorder=2),
+              dict(color="tab:orange", lw=1.0, ls="--", zorder=1)]
     for label, style in zip(labels, styles):
         ax.plot(time, traces[label], label=label, **style)
         if label != labels[0]:
             ax_r.plot(time, traces[label] - reference, label=f"{label} - {labels[0]}", **style)
-    ax.set_ylabel(f"{name} [{unit}]")
+    ax.set_ylabel(f"{readable(name)} [{unit}]")
     ax_r.set_ylabel(f"error [{unit}]")
     ax_r.set_xlabel("measured time [s]")
     for a in (ax, ax_r):
         a.grid(alpha=0.3)
         a.legend(loc="upper right", fontsize=8)
-    ax.set_title(title or f"{name}: measured and simulated", fontsize=10)
+    ax.set_title(title or f"{readable(name)}: measured and simulated", fontsize=10)
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=100)
@@ -405,7 +413,7 @@ def plot_overlay(time, traces: Mapping[str, np.ndarray], name: str, unit: str, p
 def comparison_blocks(comparison: Comparison, figures: bool = True, heading: str = "Validation") -> list:
     """The report of a :class:`Comparison` as blocks for :mod:`alpc.io.report`."""
     m, r = comparison.measurement, comparison.result
-    blocks = [("h1", f"{heading}: {r.parameters.label} against {m.path}"),
+    blocks = [("h1", f"{heading}: {r.parameters.label} against {Path(m.path).name}"),
               ("p", f"Data: {m.describe()}; sha256 {m.sha256}."),
               ("p", f"Model: parameter set '{r.parameters.label}', alpc {r.version}; simulated "
                     f"{r.scenario.duration:g} s at {r.scenario.output_step * 1e3:.3g} ms output step."),
@@ -423,7 +431,7 @@ def comparison_blocks(comparison: Comparison, figures: bool = True, heading: str
     if figures:
         for name, c in comparison.signals.items():
             fig = plot_overlay(comparison.time, {"measured": c.measured, "simulated": c.simulated}, name, c.unit,
-                               title=f"{name}: measured and simulated" +
+                               title=f"{readable(name)}: measured and simulated" +
                                      (f" (cf. the paper's {FIGURE_OF[name]})" if name in FIGURE_OF else ""))
             blocks.append(("img", f"figure_{name}.png", f"{name}: measured vs simulated", figure_png(fig)))
     return blocks
@@ -478,7 +486,9 @@ def write_comparison(comparison: Comparison, folder, figures: bool = True) -> li
 
     from alpc.io.outputs import write_json
 
-    written = write_report(comparison_blocks(comparison, figures), folder, "report", "alpc validation")
+    written = write_report(comparison_blocks(comparison, figures), folder, "report",
+                           f"alpc validation: {comparison.result.parameters.label} against "
+                           f"{Path(comparison.measurement.path).name}")
     write_json(folder / "metrics.json", comparison_record(comparison))
     columns = {"time [s]": comparison.time}
     for name, c in comparison.signals.items():

@@ -36,6 +36,14 @@ def suggest_parameter(name: str) -> str:
     return f"; did you mean {', '.join(close)}?" if close else ""
 
 
+def suggest_set(name: str) -> str:
+    """"; did you mean paper-experiment?" for a mistyped built-in set name, or ""."""
+    names = builtin_set_names()
+    wanted = name.strip().lower().replace("_", "-").replace(" ", "-")
+    close = [n for n in names if n == wanted] or difflib.get_close_matches(wanted, names, n=2, cutoff=0.6)
+    return f"; did you mean {' or '.join(close)}?" if close else ""
+
+
 def _unknown(name: str, origin: str) -> ParameterError:
     where = f" (from {origin})" if origin else ""
     return ParameterError(f"unknown parameter {name!r}{where}{suggest_parameter(name)}")
@@ -312,7 +320,7 @@ def load_parameter_set(name_or_path: str | Path = "paper", _seen: tuple = ()) ->
     path = Path(text)
     if not text.endswith(".toml") and not path.exists():
         raise ParameterError(f"{text!r} is neither a built-in parameter set ({', '.join(builtin_set_names())}) "
-                             f"nor an existing .toml file")
+                             f"nor an existing .toml file{suggest_set(text)}")
     return _from_data(_read_toml(path, str(path)), str(path), path.stem, _seen)
 
 

@@ -131,11 +131,14 @@ def to_seconds(value, label: str, error=ParameterError) -> float:
     """A time given with its unit, ``"20 s"`` or ``"500ms"`` -> seconds [s].
 
     The rule is the parameters' rule: a dimensioned value always says its unit, so a bare
-    ``20`` (or ``"20"``) is refused rather than taken as seconds. ``label`` names the option or
-    key in the message (``--duration``); ``error`` is the exception raised."""
+    ``20`` (or ``"20"``) is refused rather than taken as seconds. Zero alone may stay bare
+    (``--smoothing 0``): it is zero in every time unit. ``label`` names the option or key in the
+    message (``--duration``); ``error`` is the exception raised."""
     shown = str(value).strip()
     if isinstance(value, bool):
         raise error(f"{label} = {value!r} must be a time such as 20s or 500ms")
+    if shown in ("0", "0.0", "0.", "-0", "+0") or (isinstance(value, (int, float)) and value == 0):
+        return 0.0
     if isinstance(value, (int, float)):
         raise error(f"{label} = {value!r} has no unit; write \"{value:g} s\" (a time such as 20s or 500ms)")
     try:
