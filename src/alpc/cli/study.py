@@ -11,8 +11,8 @@ def register(sub) -> None:
 
     p = sub.add_parser("study", help="the paper's parameter studies (Figures 7-22) with a report")
     p.add_argument("which", choices=["paper", *STUDIES], help="'paper' runs all four studies and the report")
-    p.add_argument("--values", help="grid of one study: START:STOP:COUNT in the study's unit "
-                                    "(stroke mm, orifice mm, input_pressure MPa) or a list, e.g. 700mm,900mm")
+    p.add_argument("--values", help="grid of one study: START:STOP:COUNT with units, e.g. "
+                                    "500mm:1500mm:11, or a list, e.g. 700mm,900mm (area_ratio: plain numbers)")
     p.add_argument("--no-fine", action="store_true", help="only the paper's three values (no finer grid)")
     p.add_argument("--duration", default=None, help="simulated time per run (default 60s)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
@@ -32,7 +32,7 @@ def _cmd_study(args) -> int:
 
     duration = time_value(args.duration, "--duration") if args.duration else STUDY_DURATION
     if args.which == "paper" and args.values:
-        raise ScenarioError("--values goes with one study (alpc study stroke --values 500:1500:11), not with 'paper'")
+        raise ScenarioError("--values goes with one study (alpc study stroke --values 500mm:1500mm:11), not with 'paper'")
     keys = list(STUDIES) if args.which == "paper" else [args.which]
     values = {k: parse_values(STUDIES[k], args.values) if args.values else None for k in keys}  # checked first
     results = {}

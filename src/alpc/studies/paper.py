@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from alpc.errors import ScenarioError
+from alpc.errors import ParameterError, ScenarioError
 from alpc.parameters import ParameterSet, SPECS_BY_NAME, load_parameter_set
 from alpc.parameters.units import to_si
 from alpc.simulation import Scenario, simulate
@@ -76,8 +76,8 @@ def _quantity(value: float, unit: str) -> str:
 
 
 def parse_values(study: StudyDefinition, text: str) -> tuple[float, ...]:
-    """``"500:1500:11"`` (start:stop:count, in the study's unit or with units) or a comma list
-    ``"700mm,900mm"`` -> SI values, each checked against the parameter's allowed range."""
+    """``"500mm:1500mm:11"`` (start:stop:count, with units) or a comma list ``"700mm,0.9m"``
+    -> SI values, each checked against the parameter's allowed range."""
     origin = f"--values {text}"
     parts = [p.strip() for p in text.split(":")]
     if len(parts) == 3:
@@ -102,11 +102,20 @@ def parse_values(study: StudyDefinition, text: str) -> tuple[float, ...]:
 
 
 def _si(study: StudyDefinition, text: str, origin: str) -> float:
+    """One grid value -> SI. Dimensioned values need their unit, as everywhere (``700mm``, not
+    ``700``); the area ratio is a plain number."""
     spec = study.spec
     has_unit = any(c.isalpha() for c in text.replace("e", "").replace("E", ""))
     if spec.si_unit and not has_unit:
-        text = f"{text} {study.unit}"
-    return to_si(text if spec.si_unit else float(text), spec, origin)
+        u = study.unit
+        raise ParameterError(f"{spec.name} = {text} has no unit (from {origin}); write {text}{u}, e.g. "
+                             f"--values {study.fine_grid[0]:g}{u}:{study.fine_grid[1]:g}{u}:{study.fine_grid[2]}")
+    if not spec.si_unit:
+        try:
+            return float(text)
+        except ValueError:
+            raise ParameterError(f"{spec.name} = {text!r} must be a plain number (from {origin})") from None
+    return to_si(text, spec, origin)
 
 
 @dataclass
