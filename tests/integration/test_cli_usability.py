@@ -104,3 +104,16 @@ def test_label_counts_changes_relative_to_the_base_set():
     _, designs = prepare_designs(base, [{"converter.stroke": 1.0}])
     rebuilt = designs[0].parameter_set()
     assert isinstance(rebuilt, ParameterSet) and rebuilt.label == "paper + 1 change"
+
+
+def test_a_stalled_design_in_a_sweep_says_why():
+    """Oracle: the same static torque balance as above, for a sweep row: its message names the
+    stall, not a longer duration."""
+    from alpc.simulation import Scenario
+    from alpc.studies.runner import run_designs
+
+    table = run_designs(load_parameter_set("paper"), [{"load.external_torque": "10 N*m"}],
+                        scenario=Scenario(duration=10.0), workers=1, progress=False)
+    message = table["message"].iloc[0]
+    assert "did not break away" in message and "the load needs 6.6 MPa" in message
+    assert "simulate longer" not in message

@@ -134,9 +134,11 @@ def evaluate_design(task: DesignTask) -> dict[str, Any]:
         result = simulate(task.design.parameter_set(), task.scenario)
         values = design_metrics(result)
         status, message = "ok", ""
-        if math.isnan(values["cycle_period"]):
-            message = (f"no complete cycle after the first: {len(result.reversal_times)} valve reversals in "
-                       f"{task.scenario.duration:g} s; window metrics are NaN (simulate longer)")
+        if math.isnan(values["cycle_period"]):  # why: a stalled motor, or a run too short
+            from alpc.analysis.design_metrics import reversals
+            from alpc.analysis.summary import no_cycle_note
+
+            message = no_cycle_note(result, reversals(result))[0] + "; window metrics are NaN"
     except Exception as exc:  # the run is kept as data, with its error
         values, status = {}, "failed"
         message = " ".join(f"{type(exc).__name__}: {exc}".split())
