@@ -58,7 +58,8 @@ def test_curve_figure_shows_working_cycles_with_named_legends(pressure_study):
         assert axes[row, 0].get_title(loc="left").startswith(curve_label(pressure_study, value))
         startup = result["output_torque"][result.t < windows[0][0]].max()
         assert axes[row, 0].get_ylim()[1] < startup
-        assert any("start-up peak" in t.get_text() and f"{startup:.4g}" in t.get_text() for t in axes[row, 0].texts)
+        note = axes[row, 0].get_title(loc="right")
+        assert "start-up peak" in note and f"{startup:.4g}" in note
     plt.close(fig)
 
 

@@ -254,8 +254,8 @@ def plot_curves(res):
         axes[-1, col].set_xlabel("time [s]")
     for ax, col, peak, unit, when in peaks:  # the start-up spike is off the scale: say how high it was
         if peak > axes[0, col].get_ylim()[1]:
-            ax.text(0.99, 0.04, f"start-up peak {peak:.4g} {unit} at {when:.2g} s (off scale)",
-                    transform=ax.transAxes, ha="right", va="bottom", fontsize=7, color="0.35")
+            ax.set_title(f"start-up peak {peak:.4g} {unit} at {when:.2g} s (off scale)", loc="right",
+                         fontsize=7, color="0.35")
     fig.suptitle(f"{res.study.title}: torque and speed over {CURVE_CYCLES} cycles after start-up "
                  f"({res.study.figures_curves} of the paper)", fontsize=10)
     fig.tight_layout()
@@ -325,7 +325,7 @@ def provenance_text(results: dict) -> str:
             f"{', '.join(r.study.title for r in results.values())}. The paper's figures (their data) are "
             "not available to this project, so the magnitudes of torque, speed and their variances are not "
             "compared with the paper's: each verdict checks the direction and shape of a trend the paper "
-            "states in words, and the numbers above are this model's.")
+            "states in words, and the numbers in this report are this model's.")
 
 
 def report_blocks(results: dict, verdicts: list[Verdict]) -> list:
