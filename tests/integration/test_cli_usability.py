@@ -117,3 +117,23 @@ def test_a_stalled_design_in_a_sweep_says_why():
     message = table["message"].iloc[0]
     assert "did not break away" in message and "the load needs 6.6 MPa" in message
     assert "simulate longer" not in message
+
+
+def test_a_motor_held_by_a_load_spring_says_it_stopped():
+    """Oracle: static balance at the stop: the hydraulic torque D_m p equals load torque plus
+    spring torque G theta within the breakout friction band (+- T_sm); the pressure the load
+    needs there is (T_L + T_sm + G theta) / D_m, exactly as reported (1e-9 relative)."""
+    import alpc
+
+    pset = load_parameter_set("paper").with_values({"load.stiffness": "0.2 N*m/rad"})
+    result = alpc.simulate(pset, duration=30.0)
+    summary = result.summary()
+    assert summary["stall"]["state"] == "stopped" and "the motor broke away but stopped" in summary["note"]
+    d_m = pset["motor.displacement"] / (2 * math.pi)
+    theta = abs(result["motor_angle"][-1])
+    spring = pset["load.stiffness"] * theta
+    hydraulic = d_m * result["delivery_pressure"][-1]
+    assert abs(hydraulic - (pset["load.external_torque"] + spring)) <= pset["motor.breakout_torque"]
+    needs = (pset["load.external_torque"] + pset["motor.breakout_torque"] + spring) / d_m * 1e-6
+    assert summary["stall"]["load_needs_MPa"] == pytest.approx(needs, rel=1e-9)
+    assert f"spring {spring:.3g} N*m" in summary["note"] and "simulate longer" not in summary["note"]

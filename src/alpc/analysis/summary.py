@@ -24,9 +24,10 @@ def no_cycle_note(result, rev) -> tuple[str, dict[str, Any] | None]:
     """Why a run has no averaging window, and the stall figures [MPa gauge] when the motor did
     not break away or stopped.
 
-    The load needs the delivery pressure (T_L + T_sm) / D_m (load torque plus motor breakout
-    over the displacement per radian); when the run's delivery pressure never reached it the
-    motor did not break away, and simulating longer cannot help."""
+    The load needs the delivery pressure (T_L + T_sm + G theta) / D_m (load torque, motor breakout
+    and the load spring where the shaft stands, over the displacement per radian); when the run's
+    delivery pressure never reached (T_L + T_sm) / D_m the motor did not break away, and
+    simulating longer cannot help."""
     from alpc.model.derived import derived_quantities
 
     duration = float(result.t[-1])
@@ -36,12 +37,16 @@ def no_cycle_note(result, rev) -> tuple[str, dict[str, Any] | None]:
     pset = result.parameters
     reached = float(result.signals["delivery_pressure"].max())
     speed = result.signals["motor_speed"]
-    stall = {"delivery_pressure_reached_MPa": reached * 1e-6, "load_needs_MPa": d["breakout_pressure"] * 1e-6,
+    # a load spring (G theta) adds to the torque the motor must overcome where it stands at the end
+    spring = pset["load.stiffness"] * abs(float(result.signals["motor_angle"][-1]))
+    need = d["breakout_pressure"] + spring / d["D_m"]
+    stall = {"delivery_pressure_reached_MPa": reached * 1e-6, "load_needs_MPa": need * 1e-6,
              "static_limit_MPa": d["stall_pressure"] * 1e-6}
-    needs = (f"the load needs {d['breakout_pressure'] * 1e-6:.3g} MPa ((load torque "
-             f"{pset.quantity_text('load.external_torque')} + breakout {pset.quantity_text('motor.breakout_torque')}) "
-             f"/ displacement {pset.quantity_text('motor.displacement')}); the convertor delivers at most about "
-             f"{d['stall_pressure'] * 1e-6:.3g} MPa at rest (supply pressure x area ratio less friction)")
+    spring_text = f" + spring {spring:.3g} N*m" if spring > 1e-3 else ""
+    needs = (f"the load needs {need * 1e-6:.3g} MPa ((load torque "
+             f"{pset.quantity_text('load.external_torque')} + breakout {pset.quantity_text('motor.breakout_torque')}"
+             f"{spring_text}) / displacement {pset.quantity_text('motor.displacement')}); the convertor delivers "
+             f"at most about {d['stall_pressure'] * 1e-6:.3g} MPa at rest (supply pressure x area ratio less friction)")
     if reached < d["breakout_pressure"]:
         stall["state"] = "did not break away"
         return (f"{head}: the motor did not break away: the delivery pressure reached {reached * 1e-6:.3g} MPa "
