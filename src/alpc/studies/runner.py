@@ -53,7 +53,7 @@ class Design:
     position: int
     design_id: str
     changes: Mapping[str, Any]
-    parameters: tuple  # (name, values, origins, source, provenance) for ParameterSet(*parameters)
+    parameters: tuple  # (name, values, origins, source, provenance, changes) for ParameterSet(*parameters)
 
     def parameter_set(self) -> ParameterSet:
         return ParameterSet(*self.parameters)
@@ -95,7 +95,8 @@ def prepare_designs(base: ParameterSet, designs: Sequence[Mapping[str, Any]]) ->
             raise ParameterError(f"design {position} ({_describe(design)}): {exc}") from None
         changes = {name: pset[name] for name in design}
         names.update(dict.fromkeys(design))
-        state = (pset.name, dict(pset.values), dict(pset.origins), dict(pset.source), dict(pset.provenance))
+        state = (pset.name, dict(pset.values), dict(pset.origins), dict(pset.source), dict(pset.provenance),
+                 tuple(pset.changes))
         prepared.append(Design(position, make_design_id(position, changes, len(designs)), changes, state))
     return list(names), prepared
 
@@ -133,9 +134,11 @@ def evaluate_design(task: DesignTask) -> dict[str, Any]:
         result = simulate(task.design.parameter_set(), task.scenario)
         values = design_metrics(result)
         status, message = "ok", ""
-        if math.isnan(values["cycle_period"]):
-            message = (f"no complete cycle after the first: {len(result.reversal_times)} valve reversals in "
-                       f"{task.scenario.duration:g} s; window metrics are NaN (simulate longer)")
+        if math.isnan(values["cycle_period"]):  # why: a stalled motor, or a run too short
+            from alpc.analysis.design_metrics import reversals
+            from alpc.analysis.summary import no_cycle_note
+
+            message = no_cycle_note(result, reversals(result))[0] + "; window metrics are NaN"
     except Exception as exc:  # the run is kept as data, with its error
         values, status = {}, "failed"
         message = " ".join(f"{type(exc).__name__}: {exc}".split())
