@@ -1,33 +1,35 @@
 """Self-describing simulation results: named signals with units, the valve history, running
 integrals, solver statistics, and the parameters, scenario and version that made them.
 
-Signals are stored in SI; :data:`DISPLAY` converts them for tables and plots (MPa, L/min,
-r/min, mm), saying gauge or absolute for every pressure.
+Signals are stored in SI; :func:`display_unit` gives the unit each is shown in (MPa, L/min,
+r/min, mm), saying gauge or absolute for every pressure, from its slot in :mod:`alpc.model.layout`.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-
-from alpc.parameters.units import LPM_PER_M3S, RPM_PER_RADS
-
-# SI unit -> (display unit, factor); pressures get their reference from the signal name
-_BY_UNIT = {"N*m": ("N m", 1.0), "m": ("mm", 1e3), "m^3/s": ("L/min", LPM_PER_M3S), "rad/s": ("r/min", RPM_PER_RADS), "kg": ("g", 1e3),
-            "kg/s": ("g/s", 1e3), "m^3": ("L", 1e3), "Pa": ("MPa", 1e-6)}
+from alpc.model import layout
 
 
-def display_unit(name: str, si_unit: str) -> tuple[str, float]:
-    """The unit a signal is shown in, with 'abs' or 'gauge' for pressures, and the factor."""
-    unit, factor = _BY_UNIT.get(si_unit, (si_unit, 1.0))
-    if si_unit == "Pa":
-        unit += " abs" if name.startswith("air_pressure") else " gauge"
-    if name == "motor_angle":
-        unit, factor = "rev", 1.0 / (2.0 * math.pi)
-    return unit, factor
+def display_unit(name: str, si_unit: str | None = None) -> tuple[str, float]:
+    """The unit signal ``name`` is shown in and the factor from SI, as its slot in
+    :mod:`alpc.model.layout` declares them (every pressure says ``abs`` or ``gauge``).
+
+    A name outside the layout (``valve_direction``) is shown in ``si_unit`` with factor 1; a
+    layout name given with another SI unit than its slot's is an error, not a silent mix-up.
+
+    >>> display_unit("supply_pressure")
+    ('MPa abs', 1e-06)
+    """
+    slot = layout.SLOTS.get(name)
+    if slot is None:
+        return si_unit or "", 1.0
+    if si_unit is not None and si_unit != slot.unit:
+        raise ValueError(f"signal {name} is stored in {slot.unit}, not {si_unit}")
+    return slot.display_unit, slot.display_factor
 
 
 @dataclass

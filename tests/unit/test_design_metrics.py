@@ -178,7 +178,7 @@ def test_zero_mean_torque_leaves_sharp_points_undefined():
 
 def test_metric_table_is_declared_once():
     """Oracle: METRICS is the row's schema: unique names, a unit each, headers with units."""
-    names = [name for name, _, _ in dm.METRICS]
+    names = [m.name for m in dm.METRICS]
     assert len(names) == len(set(names)) == len(dm.METRIC_UNITS)
     assert dm.column_name("torque_variance") == "torque_variance [(N m)^2]"
     assert dm.column_name("speed_mean") == "speed_mean [r/min]"

@@ -16,18 +16,26 @@ from typing import NamedTuple
 import numpy as np
 
 from alpc.analysis import metrics
-from alpc.parameters.units import LPM_PER_M3S as _LPM, RPM_PER_RADS as _RPM
+from alpc.model import layout
 
 
 class Signal(NamedTuple):
     key: str       # short name used in metric names
     name: str      # the Result signal
-    unit: str      # display unit
-    factor: float  # SI -> display unit
+    unit: str      # display unit, from the signal's layout slot (without the pressure reference)
+    factor: float  # SI -> display unit, from the signal's layout slot
+    tag: str       # unit tag of its summary keys: mean_torque_Nm, mean_speed_rpm, ...
 
 
-SIGNALS = (Signal("torque", "output_torque", "N m", 1.0), Signal("speed", "motor_speed", "r/min", _RPM),
-           Signal("flow", "motor_flow", "L/min", _LPM), Signal("pressure", "delivery_pressure", "MPa", 1e-6))
+def _signal(key: str, name: str, tag: str) -> Signal:
+    slot = layout.SLOTS[name]
+    # the reference is part of the signal's meaning (delivery pressure is gauge), not of the column
+    unit = slot.display_unit.removesuffix(f" {layout.REFERENCE_WORD.get(slot.reference, '')}")
+    return Signal(key, name, unit, slot.display_factor, tag)
+
+
+SIGNALS = (_signal("torque", "output_torque", "Nm"), _signal("speed", "motor_speed", "rpm"),
+           _signal("flow", "motor_flow", "lpm"), _signal("pressure", "delivery_pressure", "MPa"))
 SIGNALS_BY_KEY = {s.key: s for s in SIGNALS}
 
 # Sharp points (docs/sweeps.md): alpc.analysis.metrics.sharp_points with these settings, on torque and speed.
@@ -37,14 +45,27 @@ SHARP_POINT_OPTIONS = dict(prominence_fraction=0.10, width_fraction=0.02, resamp
 SHARP_POINT_SHIFT = 0.25  # count windows start this fraction of a period before each cycle's reversal
 
 
+class Metric(NamedTuple):
+    """One design metric: its name (the table column is ``name [unit]``), its unit, what it
+    means, and the key under which the run summary (``summary.json``) reports the same number
+    (empty if the summary does not report it)."""
+
+    name: str
+    unit: str
+    meaning: str
+    summary_key: str = ""
+
+
 def _signal_metrics():
     rows = []
     for s in SIGNALS:
         u, u2 = s.unit, f"({s.unit})^2"
-        rows += [(f"{s.key}_mean", u, f"time-weighted mean of {s.name} over the window"),
-                 (f"{s.key}_variance", u2, f"time-weighted population variance of {s.name} over the window"),
+        rows += [(f"{s.key}_mean", u, f"time-weighted mean of {s.name} over the window", f"mean_{s.key}_{s.tag}"),
+                 (f"{s.key}_variance", u2, f"time-weighted population variance of {s.name} over the window",
+                  f"variance_{s.key}"),
                  (f"{s.key}_min", u, f"minimum of {s.name} over the window"),
-                 (f"{s.key}_max", u, f"maximum of {s.name} over the window"),
+                 (f"{s.key}_max", u, f"maximum of {s.name} over the window",
+                  "peak_pressure_MPa" if s.key == "pressure" else ""),
                  (f"{s.key}_ripple", u, f"peak-to-peak range of {s.name} in each cycle, averaged over cycles"),
                  (f"{s.key}_cycle_mean", u, f"per-cycle time-weighted means of {s.name}, averaged over cycles"),
                  (f"{s.key}_cycle_variance", u2, f"per-cycle variances of {s.name}, averaged over cycles"),
@@ -53,22 +74,31 @@ def _signal_metrics():
     return rows
 
 
-#: (name, unit, meaning) of every entry of :func:`design_metrics`, in row order.
-METRICS: tuple[tuple[str, str, str], ...] = tuple(
-    [("strokes", "-", "complete strokes in the whole run"),
-     ("cycles", "-", "complete cycles in the whole run (strokes // 2)"),
-     ("metric_cycles", "-", "complete cycles in the window (after the first cycle)"),
-     ("cycle_period", "s", "mean duration of the cycles in the window")]
+#: Every entry of :func:`design_metrics`, in row order, with the summary key of the same number.
+METRICS: tuple[Metric, ...] = tuple(Metric(*row) for row in (
+    [("strokes", "-", "complete strokes in the whole run", "strokes"),
+     ("cycles", "-", "complete cycles in the whole run (strokes // 2)", "cycles"),
+     ("metric_cycles", "-", "complete cycles in the window (after the first cycle)", "metric_cycles"),
+     ("cycle_period", "s", "mean duration of the cycles in the window", "cycle_period_s")]
     + _signal_metrics()
     + [(f"{k}_sharp_points_per_cycle", "1/cycle", f"sharp extrema of {SIGNALS_BY_KEY[k].name} per cycle")
        for k in SHARP_POINT_SIGNALS]
-    + [("air_mass_per_cycle", "kg", "air mass drawn from the supply per cycle in the window"),
+    + [("air_mass_per_cycle", "kg", "air mass drawn from the supply per cycle in the window", "air_mass_per_cycle_kg"),
        ("air_exergy_per_cycle", "J", "isothermal exergy of that air, q R T_a ln(p_s/p_atm) integrated, per cycle"),
        ("hydraulic_work_per_cycle", "J", "work of the oil on the motor, D_m p_u omega integrated, per cycle"),
        ("load_work_per_cycle", "J", "work delivered to the load, (D_m p_u - T_fm) omega integrated, per cycle"),
-       ("efficiency_load_over_air_exergy", "-", "load_work / supply_air_exergy over the window"),
-       ("efficiency_hydraulic_over_air_exergy", "-", "hydraulic_work / supply_air_exergy over the window")])
-METRIC_UNITS: dict[str, str] = {name: unit for name, unit, _ in METRICS}
+       ("efficiency_load_over_air_exergy", "-", "load_work / supply_air_exergy over the window",
+        "efficiency_shaft_over_air_exergy"),
+       ("efficiency_hydraulic_over_air_exergy", "-", "hydraulic_work / supply_air_exergy over the window")]))
+METRIC_UNITS: dict[str, str] = {m.name: m.unit for m in METRICS}
+#: summary key -> metric name, for the metrics the run summary reports.
+SUMMARY_KEYS: dict[str, str] = {m.summary_key: m.name for m in METRICS if m.summary_key}
+_SUMMARY_KEY_OF: dict[str, str] = {m.name: m.summary_key for m in METRICS if m.summary_key}
+
+
+def summary_key(metric: str) -> str:
+    """The run summary's key for ``metric``: ``summary_key("torque_mean") == "mean_torque_Nm"``."""
+    return _SUMMARY_KEY_OF[metric]
 
 
 def column_name(metric: str) -> str:

@@ -48,8 +48,8 @@ _HEADER = re.compile(r"^\s*(?P<name>[^\[\]]*?)\s*(?:\[(?P<unit>[^\[\]]*)\])?\s*(
 
 
 def model_reference(signal: str) -> str:
-    """'absolute' or 'gauge': how the model reports pressure ``signal`` (air absolute, oil gauge)."""
-    return "absolute" if signal.startswith("air_pressure") else "gauge"
+    """'absolute' or 'gauge': how the model reports pressure ``signal``, as its layout slot declares."""
+    return layout.SLOTS[signal].reference
 
 
 @dataclass(frozen=True)

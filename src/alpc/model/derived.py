@@ -26,21 +26,21 @@ def derived_quantities(pset) -> dict[str, float]:
     V_h0 = pset["converter.oil_dead_volume"]
     if V_h0 == "auto":
         V_h0 = A_h * 0.005 + 5e-6
-    R = pset["hydraulics.orifice_diameter"]
-    A_R = math.pi * R ** 2 / 4.0 if pset["hydraulics.orifice_size_is"] == "diameter" else math.pi * R ** 2
+    d_or = pset["hydraulics.orifice_diameter"]  # the orifice size: a diameter, or a radius if orifice_size_is says so
+    A_or = math.pi * d_or ** 2 / 4.0 if pset["hydraulics.orifice_size_is"] == "diameter" else math.pi * d_or ** 2
     beta, V_u = pset["hydraulics.bulk_modulus"], pset["line.volume"]
     k_hs = pset["accumulator.stop_stiffness"]
     if k_hs == "auto":
         k_hs = 10.0 * beta / V_u
-    kappa, gas_R = pset["gas.heat_capacity_ratio"], pset["gas.gas_constant"]
+    kappa, R = pset["gas.heat_capacity_ratio"], pset["gas.gas_constant"]
     p_atm = pset["ambient.pressure"]
     D_m = pset["motor.displacement"] / (2.0 * math.pi)
     static_friction = pset["friction.static"]
     return dict(
         **areas, F_g=gravity * 9.80665 * pset["converter.piston_mass"],
-        A_p=A_p, A_h=A_h, D_p=D_p, V_p0=V_p0, V_h0=V_h0, A_R=A_R,
+        A_p=A_p, A_h=A_h, D_p=D_p, V_p0=V_p0, V_h0=V_h0, A_or=A_or,
         A_s=math.pi * pset["hydraulics.suction_port_diameter"] ** 2 / 4.0,
-        k_hs=k_hs, c_v=gas_R / (kappa - 1.0), c_p=kappa * gas_R / (kappa - 1.0), D_m=D_m,
+        k_hs=k_hs, c_v=R / (kappa - 1.0), c_p=kappa * R / (kappa - 1.0), D_m=D_m,
         p_s=p_atm + pset["supply.pressure"],
         # MODEL.md 7.4 item 1: static intensification less static friction [Pa gauge], stroke to +x
         stall_pressure=(pset["supply.pressure"] * areas["A_p1"] - static_friction) / (2.0 * areas["A_h2"]),
@@ -70,7 +70,7 @@ def pack(pset) -> np.ndarray:
         F_s=pset["friction.static"], F_c=pset["friction.coulomb"], C_visc=pset["friction.viscous"],
         v_s=pset["friction.stribeck_velocity"], v_c=pset["friction.regularisation_velocity"],
         k_st=pset["end_stop.stiffness"], c_st=pset["end_stop.damping"],
-        A_R=d["A_R"], A_s=d["A_s"], C_d=pset["hydraulics.orifice_discharge_coefficient"],
+        A_or=d["A_or"], A_s=d["A_s"], C_d=pset["hydraulics.orifice_discharge_coefficient"],
         beta=pset["hydraulics.bulk_modulus"], rho=pset["hydraulics.oil_density"],
         p_guard=pset["hydraulics.cavitation_pressure"], beta_floor=pset["hydraulics.bulk_modulus_floor"],
         p_cr_d=pset["check_valve.cracking_pressure_delivery"],

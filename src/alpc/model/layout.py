@@ -1,48 +1,102 @@
 """The one place that fixes array layouts: states, quadratures, the packed parameter vector and
 the derived signals. Everything else uses these names; nobody writes ``y[3]`` by hand.
 
-Indices are module-level integer constants so numba folds them into the compiled model.
+Every entry is declared once, as a :class:`Slot` (states, quadratures, signals) or a name
+(parameters), in the order of the arrays. The index constants below each declaration (``X``,
+``K_L``, ``Q_LOAD_WORK``, ``O_OUTPUT_TORQUE``) are written out so that a reader can grep them and
+numba folds them into the compiled model; ``tests/unit/test_layout.py`` checks that they equal
+the declared order, so neither can drift from the other.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
+
+from alpc.parameters.units import LPM_PER_M3S, RPM_PER_RADS
+
+GAUGE = "gauge"        # pressure above the ambient pressure [Pa]
+ABSOLUTE = "absolute"  # pressure above vacuum [Pa]
+
+# How a value in an SI unit is shown in tables, CSV headers and plots: (display unit, factor),
+# display value = factor * SI value. Pressures add their reference ("MPa abs", "MPa gauge").
+DISPLAY = {"m": ("mm", 1e3), "m^3/s": ("L/min", LPM_PER_M3S), "rad/s": ("r/min", RPM_PER_RADS),
+           "rad": ("rev", 1.0 / (2.0 * math.pi)), "kg": ("g", 1e3), "kg/s": ("g/s", 1e3), "m^3": ("L", 1e3),
+           "Pa": ("MPa", 1e-6), "N*m": ("N m", 1.0)}
+REFERENCE_WORD = {GAUGE: "gauge", ABSOLUTE: "abs"}  # as written after a pressure unit
 
 
 @dataclass(frozen=True)
 class Slot:
-    """One named entry of a layout: its SI unit and a magnitude scale (for tolerances)."""
+    """One named entry of a layout.
+
+    ``unit`` is the SI unit of the stored value, ``scale`` its typical magnitude [unit] (it sets
+    the absolute tolerance), ``reference`` GAUGE or ABSOLUTE for a pressure (and None for
+    anything else), ``symbol`` the name of its index constant where that is not the upper-cased
+    name (the states' short names). ``display_unit`` and ``display_factor`` follow from
+    :data:`DISPLAY` and the reference.
+    """
 
     name: str
     unit: str
     scale: float
     description: str
+    reference: str | None = None
+    symbol: str = ""
+    display_unit: str = field(init=False)
+    display_factor: float = field(init=False)
+
+    def __post_init__(self):
+        unit, factor = DISPLAY.get(self.unit, (self.unit, 1.0))
+        if self.unit == "Pa":
+            if self.reference not in REFERENCE_WORD:
+                raise ValueError(f"pressure {self.name} needs reference GAUGE or ABSOLUTE, not {self.reference!r}")
+            unit = f"{unit} {REFERENCE_WORD[self.reference]}"
+        elif self.reference is not None:
+            raise ValueError(f"{self.name} [{self.unit}] is not a pressure and takes no reference")
+        object.__setattr__(self, "display_unit", unit)
+        object.__setattr__(self, "display_factor", factor)
 
 
 def _index(slots):
     return {s.name: i for i, s in enumerate(slots)}
 
 
-# --- continuous states (MODEL.md section 2) -------------------------------------------------
+# --- continuous states --------------------------------------------------------------------------------
 STATES = (
-    Slot("piston_position", "m", 1e-1, "piston-rod position x, 0 at the side-1 end"),
-    Slot("piston_velocity", "m/s", 1e-1, "piston velocity u = dx/dt"),
-    Slot("air_pressure_1", "Pa", 1e5, "air chamber 1 pressure, absolute"),
-    Slot("air_temperature_1", "K", 3e2, "air chamber 1 temperature"),
-    Slot("air_pressure_2", "Pa", 1e5, "air chamber 2 pressure, absolute"),
-    Slot("air_temperature_2", "K", 3e2, "air chamber 2 temperature"),
-    Slot("oil_pressure_A1", "Pa", 1e6, "oil chamber A1 pressure, gauge"),
-    Slot("oil_pressure_A2", "Pa", 1e6, "oil chamber A2 pressure, gauge"),
-    Slot("oil_pressure_B1", "Pa", 1e6, "oil chamber B1 pressure, gauge"),
-    Slot("oil_pressure_B2", "Pa", 1e6, "oil chamber B2 pressure, gauge"),
-    Slot("delivery_pressure", "Pa", 1e6, "HP line (motor inlet) pressure, gauge"),
-    Slot("motor_speed", "rad/s", 1e2, "motor and load speed"),
-    Slot("motor_angle", "rad", 1e2, "motor angle (acts only through the load spring)"),
-    Slot("accumulator_oil_volume", "m^3", 1e-4, "oil volume in the accumulator"),
-    Slot("supply_pressure", "Pa", 1e5, "supply line pressure after the regulator, absolute (constant if ideal)"),
+    Slot("piston_position", "m", 1e-1, "piston-rod position x, 0 at the side-1 end", symbol="X"),
+    Slot("piston_velocity", "m/s", 1e-1, "piston velocity u = dx/dt", symbol="U"),
+    Slot("air_pressure_1", "Pa", 1e5, "air chamber 1 pressure, absolute", ABSOLUTE, "P1"),
+    Slot("air_temperature_1", "K", 3e2, "air chamber 1 temperature", symbol="T1"),
+    Slot("air_pressure_2", "Pa", 1e5, "air chamber 2 pressure, absolute", ABSOLUTE, "P2"),
+    Slot("air_temperature_2", "K", 3e2, "air chamber 2 temperature", symbol="T2"),
+    Slot("oil_pressure_A1", "Pa", 1e6, "oil chamber A1 pressure, gauge", GAUGE, "PA1"),
+    Slot("oil_pressure_A2", "Pa", 1e6, "oil chamber A2 pressure, gauge", GAUGE, "PA2"),
+    Slot("oil_pressure_B1", "Pa", 1e6, "oil chamber B1 pressure, gauge", GAUGE, "PB1"),
+    Slot("oil_pressure_B2", "Pa", 1e6, "oil chamber B2 pressure, gauge", GAUGE, "PB2"),
+    Slot("delivery_pressure", "Pa", 1e6, "HP line (motor inlet) pressure, gauge", GAUGE, "PU"),
+    Slot("motor_speed", "rad/s", 1e2, "motor and load speed", symbol="W"),
+    Slot("motor_angle", "rad", 1e2, "motor angle (acts only through the load spring)", symbol="TH"),
+    Slot("accumulator_oil_volume", "m^3", 1e-4, "oil volume in the accumulator", symbol="VACC"),
+    Slot("supply_pressure", "Pa", 1e5, "supply line pressure after the regulator, absolute (constant if ideal)",
+         ABSOLUTE, "PS"),
 )
 S = _index(STATES)
-X, U, P1, T1, P2, T2, PA1, PA2, PB1, PB2, PU, W, TH, VACC, PS = range(len(STATES))
 N_STATES = len(STATES)
+X = 0
+U = 1
+P1 = 2
+T1 = 3
+P2 = 4
+T2 = 5
+PA1 = 6
+PA2 = 7
+PB1 = 8
+PB2 = 9
+PU = 10
+W = 11
+TH = 12
+VACC = 13
+PS = 14
 
 # --- quadratures: running integrals for balances and efficiency --------------------------------
 QUADRATURES = (
@@ -68,6 +122,25 @@ QUADRATURES = (
 )
 Q = _index(QUADRATURES)
 N_QUAD = len(QUADRATURES)
+Q_SUPPLIED_AIR_MASS = 0
+Q_REGULATOR_AIR_MASS = 1
+Q_EXHAUSTED_AIR_MASS = 2
+Q_NET_AIR_MASS_IN_1 = 3
+Q_NET_AIR_MASS_IN_2 = 4
+Q_NET_ENERGY_IN_1 = 5
+Q_NET_ENERGY_IN_2 = 6
+Q_HEAT_TO_AIR_1 = 7
+Q_HEAT_TO_AIR_2 = 8
+Q_DELIVERED_OIL_VOLUME = 9
+Q_SUCKED_OIL_VOLUME = 10
+Q_MOTOR_OIL_VOLUME = 11
+Q_MOTOR_LEAKAGE_VOLUME = 12
+Q_RELIEF_OIL_VOLUME = 13
+Q_MAKEUP_OIL_VOLUME = 14
+Q_HYDRAULIC_WORK = 15
+Q_LOAD_WORK = 16
+Q_SUPPLY_AIR_EXERGY = 17
+Q_SWEPT_OIL_VOLUME = 18
 
 # --- derived signals written by the model at every evaluation --------------------------------
 SIGNALS = (
@@ -89,7 +162,7 @@ SIGNALS = (
     Slot("relief_flow", "m^3/s", 1e-4, "relief valve flow to tank"),
     Slot("makeup_flow", "m^3/s", 1e-4, "make-up (anti-cavitation) valve flow from the tank into the line"),
     Slot("accumulator_flow", "m^3/s", 1e-4, "flow into the accumulator"),
-    Slot("accumulator_gas_pressure", "Pa", 1e6, "accumulator gas pressure, gauge"),
+    Slot("accumulator_gas_pressure", "Pa", 1e6, "accumulator gas pressure, gauge", GAUGE),
     Slot("motor_flow", "m^3/s", 1e-4, "flow through the motor including leakage"),
     Slot("motor_leakage_flow", "m^3/s", 1e-4, "motor internal plus external leakage"),
     Slot("output_torque", "N*m", 1.0, "hydraulic torque D_m p_u on the shaft"),
@@ -105,6 +178,37 @@ SIGNALS = (
 )
 O = _index(SIGNALS)
 N_SIGNALS = len(SIGNALS)
+O_AIR_MASS_1 = 0
+O_AIR_MASS_2 = 1
+O_SUPPLY_MASS_FLOW = 2
+O_EXHAUST_MASS_FLOW = 3
+O_AIR_MASS_FLOW_1 = 4
+O_AIR_MASS_FLOW_2 = 5
+O_SUCTION_FLOW_A1 = 6
+O_SUCTION_FLOW_A2 = 7
+O_SUCTION_FLOW_B1 = 8
+O_SUCTION_FLOW_B2 = 9
+O_DELIVERY_FLOW_A1 = 10
+O_DELIVERY_FLOW_A2 = 11
+O_DELIVERY_FLOW_B1 = 12
+O_DELIVERY_FLOW_B2 = 13
+O_DELIVERY_FLOW = 14
+O_RELIEF_FLOW = 15
+O_MAKEUP_FLOW = 16
+O_ACCUMULATOR_FLOW = 17
+O_ACCUMULATOR_GAS_PRESSURE = 18
+O_MOTOR_FLOW = 19
+O_MOTOR_LEAKAGE_FLOW = 20
+O_OUTPUT_TORQUE = 21
+O_SHAFT_TORQUE = 22
+O_FRICTION_FORCE = 23
+O_END_STOP_FORCE = 24
+O_SUPPLY_AIR_POWER = 25
+O_HEAT_FLOW_1 = 26
+O_HEAT_FLOW_2 = 27
+O_NET_ENERGY_FLOW_1 = 28
+O_NET_ENERGY_FLOW_2 = 29
+O_SWEPT_FLOW = 30
 
 # --- the packed parameter vector (SI) ------------------------------------------------------
 PARAMETERS = (
@@ -113,7 +217,7 @@ PARAMETERS = (
     "A_p", "A_h", "D_p", "L", "M_p", "V_p0", "V_h0", "h", "paper_energy",
     "A_p1", "A_p2", "A_h1", "A_h2", "F_g", "reg_on", "S_reg", "V_sup",
     "F_s", "F_c", "C_visc", "v_s", "v_c", "k_st", "c_st",
-    "A_R", "A_s", "C_d", "beta", "rho", "p_guard", "beta_floor",
+    "A_or", "A_s", "C_d", "beta", "rho", "p_guard", "beta_floor",
     "p_cr_d", "p_cr_s", "dp_open", "dp_lam", "leak_frac", "V_u",
     "D_m", "C_im", "C_em", "T_sm", "T_cm", "w_s", "w_c",
     "J", "B", "G", "T_L",
@@ -124,8 +228,85 @@ PARAMETERS = (
 )
 PI = {name: i for i, name in enumerate(PARAMETERS)}
 N_PARAMS = len(PARAMETERS)
-_K = {f"K_{name.upper()}": i for name, i in PI.items()}
-assert len(_K) == N_PARAMS, "parameter names must stay distinct when upper-cased"
-globals().update(_K)
-globals().update({f"Q_{s.name.upper()}": i for i, s in enumerate(QUADRATURES)})
-globals().update({f"O_{s.name.upper()}": i for i, s in enumerate(SIGNALS)})
+K_P_ATM = 0
+K_T_A = 1
+K_T_S = 2
+K_P_S = 3
+K_R = 4
+K_KAPPA = 5
+K_C_V = 6
+K_C_P = 7
+K_S_SUP = 8
+K_S_EXH = 9
+K_R_LAM = 10
+K_T_D = 11
+K_TAU_V = 12
+K_DELTA_SW = 13
+K_A_P = 14
+K_A_H = 15
+K_D_P = 16
+K_L = 17
+K_M_P = 18
+K_V_P0 = 19
+K_V_H0 = 20
+K_H = 21
+K_PAPER_ENERGY = 22
+K_A_P1 = 23
+K_A_P2 = 24
+K_A_H1 = 25
+K_A_H2 = 26
+K_F_G = 27
+K_REG_ON = 28
+K_S_REG = 29
+K_V_SUP = 30
+K_F_S = 31
+K_F_C = 32
+K_C_VISC = 33
+K_V_S = 34
+K_V_C = 35
+K_K_ST = 36
+K_C_ST = 37
+K_A_OR = 38
+K_A_S = 39
+K_C_D = 40
+K_BETA = 41
+K_RHO = 42
+K_P_GUARD = 43
+K_BETA_FLOOR = 44
+K_P_CR_D = 45
+K_P_CR_S = 46
+K_DP_OPEN = 47
+K_DP_LAM = 48
+K_LEAK_FRAC = 49
+K_V_U = 50
+K_D_M = 51
+K_C_IM = 52
+K_C_EM = 53
+K_T_SM = 54
+K_T_CM = 55
+K_W_S = 56
+K_W_C = 57
+K_J = 58
+K_B = 59
+K_G = 60
+K_T_L = 61
+K_ACC_ON = 62
+K_P_0 = 63
+K_V_A0 = 64
+K_N_P = 65
+K_G_A = 66
+K_K_HS = 67
+K_ACC_MIN_FRAC = 68
+K_RV_ON = 69
+K_P_RV = 70
+K_K_RV = 71
+K_EPS_RV = 72
+K_MK_ON = 73
+K_A_MK = 74
+K_MODE_DIRECTION = 75
+K_MODE_PREVIOUS = 76
+K_MODE_SWITCH_TIME = 77
+K_MODE_PENDING = 78
+
+# every named slot of the result (states and signals; quadratures have names of their own)
+SLOTS = {s.name: s for s in STATES + SIGNALS}

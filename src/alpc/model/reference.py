@@ -92,8 +92,8 @@ def derive_constants(pset) -> SimpleNamespace:
     c.F_s, c.F_c, c.C = g("friction.static"), g("friction.coulomb"), g("friction.viscous")
     c.v_s, c.v_c = g("friction.stribeck_velocity"), g("friction.regularisation_velocity")
     c.k_st, c.c_st = g("end_stop.stiffness"), g("end_stop.damping")
-    R_or = g("hydraulics.orifice_diameter")
-    c.A_R = math.pi * R_or ** 2 / 4.0 if g("hydraulics.orifice_size_is") == "diameter" else math.pi * R_or ** 2
+    d_or = g("hydraulics.orifice_diameter")
+    c.A_or = math.pi * d_or ** 2 / 4.0 if g("hydraulics.orifice_size_is") == "diameter" else math.pi * d_or ** 2
     c.A_s = math.pi * g("hydraulics.suction_port_diameter") ** 2 / 4.0
     c.C_d, c.rho = g("hydraulics.orifice_discharge_coefficient"), g("hydraulics.oil_density")
     c.beta_e, c.p_g = g("hydraulics.bulk_modulus"), g("hydraulics.cavitation_pressure")
@@ -256,7 +256,7 @@ def model(t: float, y, c, valve: ValveState) -> tuple[list, dict]:
         V = c.V_h0 + c.A_h * (x if side1 else c.L - x)
         dV = c.A_h * u if side1 else -c.A_h * u
         Q_in = check_valve_flow(0.0 - p_oil[j], c.A_s, c.p_cr_s, c)
-        Q_out = check_valve_flow(p_oil[j] - p_u, c.A_R, c.p_cr_d, c)
+        Q_out = check_valve_flow(p_oil[j] - p_u, c.A_or, c.p_cr_d, c)
         dy[i] = bulk_modulus(p_oil[j], c) / V * (Q_in - Q_out - dV)
         Q_out_total += Q_out
 

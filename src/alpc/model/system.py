@@ -129,7 +129,7 @@ def evaluate(t, y, P, dy, qd, sig):
         Vj = V_h0 + A_h * (x if grows else Lst - x)
         dVj = A_h * u if grows else -A_h * u
         q_in = check_valve_flow(-pj, P[L.K_A_S], P[L.K_P_CR_S], C_d, rho, dp_open, dp_lam, leak)
-        q_out = check_valve_flow(pj - pu, P[L.K_A_R], P[L.K_P_CR_D], C_d, rho, dp_open, dp_lam, leak)
+        q_out = check_valve_flow(pj - pu, P[L.K_A_OR], P[L.K_P_CR_D], C_d, rho, dp_open, dp_lam, leak)
         dy[L.PA1 + j] = guarded_bulk_modulus(pj, beta, p_g, p_atm, p_floor) / Vj * (q_in - q_out - dVj)
         sig[L.O_SUCTION_FLOW_A1 + j] = q_in
         sig[L.O_DELIVERY_FLOW_A1 + j] = q_out

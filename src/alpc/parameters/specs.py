@@ -136,8 +136,9 @@ SPECS: tuple[ParameterSpec, ...] = (
     _p("end_stop.stiffness", "k_st", "N/m", "N/m", "penalty stiffness of the stroke end stops", **POS),
     _p("end_stop.damping", "c_st", "N*s/m", "N*s/m", "damping of the end stops", **NONNEG),
     # hydraulics
-    _p("hydraulics.orifice_diameter", "R", "m", "mm", "oil orifice in each chamber's delivery path", **POS),
-    _p("hydraulics.orifice_size_is", "", "", "", "whether the orifice size R is a diameter or a radius",
+    _p("hydraulics.orifice_diameter", "d_or", "m", "mm",
+       "oil orifice in each chamber's delivery path (the paper's R)", **POS),
+    _p("hydraulics.orifice_size_is", "", "", "", "whether the orifice size d_or is a diameter or a radius",
        kind="choice", choices=("diameter", "radius")),
     _p("hydraulics.orifice_discharge_coefficient", "C_d", "", "", "discharge coefficient of valves and orifice",
        **POS, high=1.0),

@@ -11,6 +11,7 @@ from numba import carray, cfunc, njit, types
 from numba.extending import intrinsic
 
 from alpc.solver import sundials as _sundials
+from alpc.solver.sundials import CV_NORMAL, CV_SUCCESS
 from alpc.model import layout as L
 from alpc.model.system import evaluate, switch_function
 
@@ -73,8 +74,8 @@ def advance(mem_address, y_address, t_return, t_out, k, Y, direction, previous, 
     tp = _doubleptr(t_return.ctypes.data)
     n = t_out.shape[0]
     while k < n:
-        flag = _cvode(mem, t_out[k], yv, tp, 1)
-        if flag != 0:
+        flag = _cvode(mem, t_out[k], yv, tp, CV_NORMAL)
+        if flag != CV_SUCCESS:
             return flag, k
         for i in range(L.N_STATES):
             Y[k, i] = y[i]
@@ -82,4 +83,4 @@ def advance(mem_address, y_address, t_return, t_out, k, Y, direction, previous, 
         previous[k] = P[L.K_MODE_PREVIOUS]
         switched[k] = P[L.K_MODE_SWITCH_TIME]
         k += 1
-    return 0, k
+    return CV_SUCCESS, k

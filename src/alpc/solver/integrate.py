@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from alpc.solver.sundials import FLAG_TEXT
+from alpc.solver.sundials import CV_BDF, CV_ROOT_RETURN, CV_SUCCESS, CV_TSTOP_RETURN, flag_text
 from alpc.errors import SolverError
 from alpc.model import layout as L
 
@@ -65,8 +65,8 @@ class _Cvode:
         self.cv = libs["cvode"]
         self.nv = libs["nvecserial"]
         self.ctx = ctypes.c_void_p()
-        if libs["core"].SUNContext_Create(0, ctypes.byref(self.ctx)) != 0:
-            raise SolverError("SUNDIALS could not create its context")
+        if libs["core"].SUNContext_Create(0, ctypes.byref(self.ctx)) != CV_SUCCESS:  # SUN_SUCCESS is 0 too
+            raise SolverError("SUNDIALS could not create its context; reinstall with 'pip install scikit-sundae'")
         libs["core"].SUNContext_ClearErrHandlers(self.ctx)  # our own messages replace its stderr output
         self.buffer = buffer
         n = _callbacks.N_INTEGRATED
@@ -77,38 +77,47 @@ class _Cvode:
         np.ctypeslib.as_array(self.nv.N_VGetArrayPointer(self.atol), (n,))[:] = atol
         self.y_view[:] = y0
         self.q_view[:] = 0.0
-        self.mem = ctypes.c_void_p(self.cv.CVodeCreate(2, self.ctx))
+        self.mem = ctypes.c_void_p(self.cv.CVodeCreate(CV_BDF, self.ctx))
         self.A = libs["sunmatrixdense"].SUNDenseMatrix(n, n, self.ctx)
         self.LS = libs["sunlinsoldense"].SUNLinSol_Dense(self.y, self.A, self.ctx)
         self.first_step = first_step
         cv, mem = self.cv, self.mem
+        direction = (ctypes.c_int * 1)(1)  # the trigger counts only when rising through zero
         checks = [
-            cv.CVodeInit(mem, _callbacks.rhs.address, 0.0, self.y),
-            cv.CVodeSVtolerances(mem, rtol, self.atol),
-            cv.CVodeSetLinearSolver(mem, self.LS, self.A),
-            cv.CVodeSetUserData(mem, buffer.ctypes.data),
-            cv.CVodeSetMaxNumSteps(mem, max_steps),
-            cv.CVodeSetInitStep(mem, first_step),
-            cv.CVodeRootInit(mem, 1, _callbacks.root.address),
+            ("CVodeInit", cv.CVodeInit(mem, _callbacks.rhs.address, 0.0, self.y)),
+            ("CVodeSVtolerances", cv.CVodeSVtolerances(mem, rtol, self.atol)),
+            ("CVodeSetLinearSolver", cv.CVodeSetLinearSolver(mem, self.LS, self.A)),
+            ("CVodeSetUserData", cv.CVodeSetUserData(mem, buffer.ctypes.data)),
+            ("CVodeSetMaxNumSteps", cv.CVodeSetMaxNumSteps(mem, max_steps)),
+            ("CVodeSetInitStep", cv.CVodeSetInitStep(mem, first_step)),
+            ("CVodeRootInit", cv.CVodeRootInit(mem, 1, _callbacks.root.address)),
+            ("CVodeSetRootDirection", cv.CVodeSetRootDirection(mem, direction)),
         ]
-        direction = (ctypes.c_int * 1)(1)
-        checks.append(cv.CVodeSetRootDirection(mem, direction))
         cv.CVodeSetNoInactiveRootWarn(mem)
-        if any(c != 0 for c in checks):
+        failed = [(call, flag) for call, flag in checks if flag != CV_SUCCESS]
+        if failed:
             self.close()
-            raise SolverError(f"CVODE set-up failed (flags {checks})")
+            call, flag = failed[0]
+            # CVodeSetLinearSolver returns CVLS codes, which reuse CVODE's numbers for other meanings
+            what = f"flag {flag}" if call == "CVodeSetLinearSolver" else flag_text(flag)
+            raise SolverError(f"solver set-up failed at t = 0 s with {_modes_text(buffer)}: {call} returned "
+                              f"{what} (rtol = {rtol:g}, atol from {float(np.min(atol)):g} to "
+                              f"{float(np.max(atol)):g}); {ADVICE}")
         self.totals = dict.fromkeys(_STAT_NAMES, 0)
 
     def collect_statistics(self):
         """Add CVODE's counters to the running totals (CVodeReInit resets them)."""
         value = ctypes.c_long()
         for key, fn in _STAT_NAMES.items():
-            if getattr(self.cv, fn)(self.mem, ctypes.byref(value)) == 0:
+            if getattr(self.cv, fn)(self.mem, ctypes.byref(value)) == CV_SUCCESS:
                 self.totals[key] += value.value
 
     def restart(self, t):
         self.collect_statistics()
-        self.cv.CVodeReInit(self.mem, t, self.y)
+        flag = self.cv.CVodeReInit(self.mem, t, self.y)
+        if flag != CV_SUCCESS:
+            raise SolverError(f"solver restart failed at t = {t:.6g} s with {_modes_text(self.buffer)}: "
+                              f"CVodeReInit returned {flag_text(flag)}; {ADVICE}")
         self.cv.CVodeSetInitStep(self.mem, self.first_step)
 
     def close(self):
@@ -143,8 +152,15 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     buffer[:L.N_PARAMS] = packed_parameters
     P = buffer[:L.N_PARAMS]
     atol = np.array([atol_scale * s.scale for s in L.STATES + L.QUADRATURES])
+    y0 = np.asarray(y0, float)
+    bad = [s.name for s, value in zip(L.STATES, y0) if not np.isfinite(value)]
+    if y0.shape != (L.N_STATES,) or bad or not (np.isfinite(rtol) and np.all(np.isfinite(atol))):
+        what = (f"the initial state has shape {y0.shape}, not ({L.N_STATES},)" if y0.shape != (L.N_STATES,) else
+                f"the initial state is not finite in {', '.join(bad)}" if bad else
+                f"the tolerances are not finite (rtol = {rtol!r}, atol_scale = {atol_scale!r})")
+        raise SolverError(f"solver cannot start at t = 0 s with {_modes_text(P)}: {what}; {ADVICE}")
     started = _time.perf_counter()
-    solver = _Cvode(np.asarray(y0, float), buffer, rtol, atol, max_steps, first_step)
+    solver = _Cvode(y0, buffer, rtol, atol, max_steps, first_step)
     n_out = len(t_out)
     Y = np.empty((n_out, L.N_STATES))
     direction = np.empty(n_out)
@@ -161,21 +177,21 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
         while k < n_out:
             flag, k = advance(solver.mem.value, solver.y, t_return, t_out, k, Y, direction, previous, switched, P)
             t_now = float(t_return[0])
-            if flag == 0:
+            if flag == CV_SUCCESS:
                 break
-            if flag == 2:  # end-of-stroke trigger: the reversal follows after the dead time
+            if flag == CV_ROOT_RETURN:  # end-of-stroke trigger: the reversal follows after the dead time
                 out.trigger_times.append(t_now)
                 P[L.K_MODE_PENDING] = 1.0
                 if P[L.K_T_D] <= 0.0:
                     _reverse(solver, P, t_now, out)
                 else:
                     solver.cv.CVodeSetStopTime(solver.mem, t_now + P[L.K_T_D])
-            elif flag == 1:  # stop time reached: the valve reverses now
+            elif flag == CV_TSTOP_RETURN:  # stop time reached: the valve reverses now
                 _reverse(solver, P, t_now, out)
             else:
                 raise SolverError(
                     f"solver failed at t = {t_now:.6g} s with {_modes_text(P)}: "
-                    f"{FLAG_TEXT.get(flag, f'CVODE flag {flag}')}; {ADVICE}")
+                    f"{flag_text(flag)}; {ADVICE}")
         solver.collect_statistics()
         out.quadratures = solver.q_view.copy()
     finally:

@@ -19,23 +19,60 @@ from alpc.errors import SolverError
 
 c_double, c_int, c_long, c_int64, vp = ctypes.c_double, ctypes.c_int, ctypes.c_long, ctypes.c_int64, ctypes.c_void_p
 
-CV_BDF = 2
-CV_NORMAL = 1
+# CVODE's constants (cvode/cvode.h; the SUNDIALS CVODE guide, "CVODE Constants").
+CV_ADAMS, CV_BDF = 1, 2               # linear multistep method for CVodeCreate
+CV_NORMAL, CV_ONE_STEP = 1, 2         # task for CVode: return at the output time, or after one step
 CV_SUCCESS, CV_TSTOP_RETURN, CV_ROOT_RETURN = 0, 1, 2
+CV_TOO_MUCH_WORK = -1
+CV_TOO_MUCH_ACC = -2
+CV_ERR_FAILURE = -3
+CV_CONV_FAILURE = -4
+CV_LINIT_FAIL = -5
+CV_LSETUP_FAIL = -6
+CV_LSOLVE_FAIL = -7
+CV_RHSFUNC_FAIL = -8
+CV_FIRST_RHSFUNC_ERR = -9
+CV_REPTD_RHSFUNC_ERR = -10
+CV_UNREC_RHSFUNC_ERR = -11
+CV_RTFUNC_FAIL = -12
+CV_MEM_FAIL = -20
+CV_MEM_NULL = -21
+CV_ILL_INPUT = -22
+CV_TOO_CLOSE = -27
 
+# What each failure means for the user, by name.
 FLAG_TEXT = {
-    -1: "too much work: more internal steps than allowed before the next output time",
-    -2: "too much accuracy requested for the machine precision",
-    -3: "error test failed repeatedly or the step size fell to its minimum",
-    -4: "Newton iteration failed to converge repeatedly",
-    -5: "the linear solver setup failed",
-    -6: "the linear solve failed",
-    -8: "the right-hand side failed in an unrecoverable way",
-    -9: "the right-hand side failed at the first call (non-physical initial state)",
-    -10: "the right-hand side failed repeatedly (state left the physical domain)",
-    -11: "the right-hand side failed unrecoverably",
-    -12: "the root function failed",
+    CV_TOO_MUCH_WORK: "too much work: more internal steps than allowed before the next output time",
+    CV_TOO_MUCH_ACC: "too much accuracy requested for the machine precision",
+    CV_ERR_FAILURE: "error test failed repeatedly or the step size fell to its minimum",
+    CV_CONV_FAILURE: "Newton iteration failed to converge repeatedly",
+    CV_LINIT_FAIL: "the linear solver's initialisation failed",
+    CV_LSETUP_FAIL: "the linear solver setup failed",
+    CV_LSOLVE_FAIL: "the linear solve failed",
+    CV_RHSFUNC_FAIL: "the right-hand side failed in an unrecoverable way",
+    CV_FIRST_RHSFUNC_ERR: "the right-hand side failed at the first call (non-physical initial state)",
+    CV_REPTD_RHSFUNC_ERR: "the right-hand side failed repeatedly (state left the physical domain)",
+    CV_UNREC_RHSFUNC_ERR: "the right-hand side failed unrecoverably",
+    CV_RTFUNC_FAIL: "the root function failed",
+    CV_MEM_FAIL: "a memory allocation failed",
+    CV_MEM_NULL: "the CVODE memory block is missing",
+    CV_ILL_INPUT: "an input was illegal (for example a negative tolerance or a non-finite value)",
+    CV_TOO_CLOSE: "the output time is too close to the start time",
 }
+
+
+# The failure codes' names, read off the constants above so they cannot disagree.
+FLAG_NAMES = {value: name for name, value in list(globals().items())
+              if name.startswith("CV_") and isinstance(value, int) and value < 0}
+
+
+def flag_text(flag: int) -> str:
+    """One phrase for a CVODE return code: its meaning and its name.
+
+    >>> flag_text(CV_TOO_MUCH_WORK)
+    'too much work: more internal steps than allowed before the next output time (CV_TOO_MUCH_WORK)'
+    """
+    return f"{FLAG_TEXT.get(flag, 'an unexpected failure')} ({FLAG_NAMES.get(flag, f'CVODE flag {flag}')})"
 
 
 def _library_dirs() -> list[str]:

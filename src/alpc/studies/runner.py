@@ -112,7 +112,7 @@ def _describe(design: Mapping[str, Any]) -> str:
 def sweep_fingerprint(base: ParameterSet, designs: Sequence[Design], scenario: Scenario) -> str:
     """Digest of what decides the table: base values, designs, scenario and the metric schema."""
     data = {"base": sorted(base.values.items()), "designs": [[d.design_id, _canonical(d.changes)] for d in designs],
-            "scenario": scenario.to_dict(), "metrics": [m[0] for m in METRICS]}
+            "scenario": scenario.to_dict(), "metrics": [m.name for m in METRICS]}
     return hashlib.sha256(json.dumps(data, allow_nan=True).encode()).hexdigest()
 
 
@@ -255,7 +255,7 @@ def _row(design: Design, names, outcome: dict) -> dict[str, Any]:
     pset_values = design.parameters[1]
     row: dict[str, Any] = {"design_id": design.design_id}
     row.update({parameter_column(n): pset_values[n] for n in names})
-    row.update({column_name(m): outcome["metrics"].get(m, math.nan) for m, _, _ in METRICS})
+    row.update({column_name(m.name): outcome["metrics"].get(m.name, math.nan) for m in METRICS})
     row.update(status=outcome["status"], message=outcome["message"], wall_s=outcome["wall_s"])
     return row
 
@@ -293,7 +293,7 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
     scenario = Scenario() if scenario is None else scenario
     workers = _check_executor(workers, scheduler, dask_local)
     names, prepared = prepare_designs(base, designs)
-    columns = (["design_id"] + [parameter_column(n) for n in names] + [column_name(m) for m, _, _ in METRICS]
+    columns = (["design_id"] + [parameter_column(n) for n in names] + [column_name(m.name) for m in METRICS]
                + list(RESULT_COLUMNS))
     started = time.perf_counter()
     store, runs = None, iter(())
@@ -350,7 +350,7 @@ def _write_tables(frame, out: Path, base: ParameterSet, scenario: Scenario, name
     failed = frame[frame["status"] != "ok"]
     summary = {"designs": len(frame), "ok": int((frame["status"] == "ok").sum()), "failed": len(failed),
                "swept_parameters": list(names), "base_parameter_set": base.name, "scenario": scenario.to_dict(),
-               "metrics": {name: {"unit": unit, "meaning": meaning} for name, unit, meaning in METRICS},
+               "metrics": {m.name: {"unit": m.unit, "meaning": m.meaning} for m in METRICS},
                "first_failure": None if failed.empty else {"design_id": failed["design_id"].iloc[0],
                                                            "message": failed["message"].iloc[0]},
                "alpc_version": __version__}
