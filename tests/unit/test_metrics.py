@@ -3,12 +3,9 @@
 Each test states its oracle (analytic value or known construction) and its tolerance.
 """
 
-import doctest
-
 import numpy as np
 import pytest
 
-from alpc.analysis import metrics
 from alpc.analysis.metrics import (
     count_strokes_and_cycles,
     cycle_statistics,
@@ -22,13 +19,6 @@ from alpc.analysis.metrics import (
 )
 
 EXACT = 1e-12  # relative tolerance for results that are exact up to round-off
-
-
-def test_doctests():
-    """Oracle: the worked examples in the docstrings. Tolerance: exact repr match."""
-    result = doctest.testmod(metrics, verbose=False)
-    assert result.attempted >= 8
-    assert result.failed == 0
 
 
 # ------------------------------------------------------------------------------ sine

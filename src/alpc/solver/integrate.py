@@ -27,6 +27,7 @@ _STAT_NAMES = {
     "nonlinear_convergence_failures": "CVodeGetNumNonlinSolvConvFails", "root_evaluations": "CVodeGetNumGEvals",
 }
 
+TOLERANCE_ADVICE = "give positive, finite tolerances (scenario rtol and atol, e.g. 1e-6)"
 ADVICE = ("try a tighter tolerance (--rtol 1e-7), a larger friction.regularisation_velocity or "
           "check_valve.laminar_pressure, or check that the parameters are physical")
 
@@ -100,9 +101,10 @@ class _Cvode:
             call, flag = failed[0]
             # CVodeSetLinearSolver returns CVLS codes, which reuse CVODE's numbers for other meanings
             what = f"flag {flag}" if call == "CVodeSetLinearSolver" else flag_text(flag)
-            raise SolverError(f"solver set-up failed at t = 0 s with {_modes_text(buffer)}: {call} returned "
+            advice = TOLERANCE_ADVICE if call == "CVodeSVtolerances" else ADVICE
+            raise SolverError(f"solver set-up failed at t = 0 s with {_modes_text(buffer)}: {call} failed: "
                               f"{what} (rtol = {rtol:g}, atol from {float(np.min(atol)):g} to "
-                              f"{float(np.max(atol)):g}); {ADVICE}")
+                              f"{float(np.max(atol)):g}); {advice}")
         self.totals = dict.fromkeys(_STAT_NAMES, 0)
 
     def collect_statistics(self):
@@ -153,12 +155,9 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     P = buffer[:L.N_PARAMS]
     atol = np.array([atol_scale * s.scale for s in L.STATES + L.QUADRATURES])
     y0 = np.asarray(y0, float)
-    bad = [s.name for s, value in zip(L.STATES, y0) if not np.isfinite(value)]
-    if y0.shape != (L.N_STATES,) or bad or not (np.isfinite(rtol) and np.all(np.isfinite(atol))):
-        what = (f"the initial state has shape {y0.shape}, not ({L.N_STATES},)" if y0.shape != (L.N_STATES,) else
-                f"the initial state is not finite in {', '.join(bad)}" if bad else
-                f"the tolerances are not finite (rtol = {rtol!r}, atol_scale = {atol_scale!r})")
-        raise SolverError(f"solver cannot start at t = 0 s with {_modes_text(P)}: {what}; {ADVICE}")
+    problem = _input_problem(y0, rtol, atol)
+    if problem:
+        raise SolverError(f"solver cannot start at t = 0 s with {_modes_text(P)}: {problem}")
     started = _time.perf_counter()
     solver = _Cvode(y0, buffer, rtol, atol, max_steps, first_step)
     n_out = len(t_out)
@@ -201,6 +200,18 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     if not np.all(np.isfinite(Y)):
         raise SolverError(f"solver returned non-finite states with {_modes_text(P)}; {ADVICE}")
     return out
+
+
+def _input_problem(y0, rtol, atol) -> str:
+    """What is wrong with the initial state or the tolerances, with advice ('' if nothing)."""
+    if y0.shape != (L.N_STATES,):
+        return f"the initial state has shape {y0.shape}, not ({L.N_STATES},); build it with model.derived.initial_state"
+    bad = [s.name for s, value in zip(L.STATES, y0) if not np.isfinite(value)]
+    if bad:
+        return f"the initial state is not finite in {', '.join(bad)}; {ADVICE}"
+    if not (np.isfinite(rtol) and np.all(np.isfinite(atol))):
+        return f"the tolerances are not finite (rtol = {rtol!r}); {TOLERANCE_ADVICE}"
+    return ""
 
 
 def _reverse(solver, P, t, out):

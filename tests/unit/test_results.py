@@ -1,0 +1,154 @@
+"""Result's short API (display, to_dataframe, summary) and the overview figure, on a hand-built
+result with every layout signal and known values (no simulation)."""
+import math
+
+import numpy as np
+import pytest
+
+from alpc.analysis import design_metrics as dm
+from alpc.analysis import summary as summary_module
+from alpc.measured.records import read_measurements
+from alpc.model import layout as L
+from alpc.parameters import load_parameter_set
+from alpc.plotting import plot_overview
+from alpc.results import Result, display_unit
+from alpc.simulation import Scenario
+
+P_ATM = 101_325.0
+T = np.arange(10001) / 1000.0  # 0 .. 10 s every 1 ms
+REVERSALS = [float(k) for k in range(1, 10)]  # 4 complete cycles, 3 in the window [3, 9] s
+
+
+@pytest.fixture(scope="module")
+def result():
+    """Every layout signal present; the ones below have known values, the others are zero."""
+    n = T.size
+    signals = {s.name: np.zeros(n) for s in L.STATES + L.SIGNALS}
+    signals.update(
+        air_pressure_1=np.full(n, P_ATM + 3e5), air_pressure_2=np.full(n, P_ATM),
+        supply_pressure=np.full(n, P_ATM + 6e5), delivery_pressure=1.2e6 + 1e5 * np.sin(np.pi * T),
+        motor_speed=np.full(n, 200.0), motor_angle=200.0 * T, motor_flow=np.full(n, 3e-4),
+        output_torque=2.0 + 0.5 * np.sin(np.pi * (T - 1.0)), piston_position=0.45 + 0.45 * np.sin(np.pi * T),
+        air_temperature_1=np.full(n, 293.15), air_temperature_2=np.full(n, 293.15))
+    signals["valve_direction"] = np.where(np.floor(T) % 2 == 0, 1.0, -1.0)
+    units = {s.name: s.unit for s in L.STATES + L.SIGNALS} | {"valve_direction": ""}
+    quad = [{q.name: float(k) * (1.0 + i) for i, q in enumerate(L.QUADRATURES)} for k in range(len(REVERSALS))]
+    return Result(t=T, signals=signals, units=units, descriptions={k: k for k in signals},
+                  reversal_times=REVERSALS, trigger_times=[r - 0.03 for r in REVERSALS], quadratures=quad[-1],
+                  reversal_quadratures=quad, statistics={"steps": 1}, parameters=load_parameter_set("paper"),
+                  scenario=Scenario(duration=10.0), version="test")
+
+
+@pytest.mark.parametrize("name, si, shown, unit", [
+    ("supply_pressure", P_ATM + 6e5, 0.701325, "MPa abs"),
+    ("air_pressure_1", P_ATM + 3e5, 0.401325, "MPa abs"),
+    ("delivery_pressure", 1.2e6, 1.2, "MPa gauge"),
+    ("motor_speed", 200.0, 200.0 * 60.0 / (2.0 * math.pi), "r/min"),
+    ("motor_angle", 2.0 * math.pi, 1.0, "rev"),
+    ("motor_flow", 3e-4, 18.0, "L/min"),
+    ("piston_position", 0.45, 450.0, "mm"),
+    ("output_torque", 2.0, 2.0, "N m"),
+])
+def test_display_converts_with_the_slot_unit(result, name, si, shown, unit):
+    """Oracle: hand conversion (1 MPa = 1e6 Pa, 1 r/min = 2 pi/60 rad/s, 1 rev = 2 pi rad,
+    1 L/min = 1e-3/60 m^3/s); the reference comes from the slot: supply_pressure is absolute
+    (it was shown as gauge before the layout said so)."""
+    assert display_unit(name) == (unit, pytest.approx(shown / si, rel=1e-12))
+    assert display_unit(name, L.SLOTS[name].unit)[0] == unit
+    values, got_unit = result.display(name)
+    assert got_unit == unit
+    np.testing.assert_allclose(values, result.signals[name] * (shown / si), rtol=1e-12)
+
+
+def test_display_unit_outside_the_layout_and_wrong_unit():
+    """Oracle: the display_unit contract: a name outside the layout keeps its SI unit; a layout
+    name with a unit other than its slot's is an error."""
+    assert display_unit("valve_direction", "") == ("", 1.0)
+    with pytest.raises(ValueError, match="signal supply_pressure is stored in Pa, not bar"):
+        display_unit("supply_pressure", "bar")
+    with pytest.raises(KeyError, match="no signal 'torque'; signals are piston_position"):
+        Result.__getitem__(Result(T, {"piston_position": T}, {}, {}, [], [], {}, [], {}, None, None, "x"), "torque")
+
+
+def test_dataframe_headers_carry_unit_and_reference(result):
+    """Oracle: the CSV header format of README 'Outputs' (``name [unit]``, every pressure
+    ``MPa abs`` or ``MPa gauge``), in the layout order, time first; SI on request."""
+    frame = result.to_dataframe()
+    headers = list(frame.columns)
+    assert headers[0] == "time [s]" and len(headers) == 1 + len(result.signals)
+    assert "supply_pressure [MPa abs]" in headers and "air_pressure_2 [MPa abs]" in headers
+    assert "delivery_pressure [MPa gauge]" in headers and "accumulator_gas_pressure [MPa gauge]" in headers
+    assert "valve_direction [-]" in headers and "motor_angle [rev]" in headers
+    pressure_headers = [h for h in headers if "pressure" in h and "[MPa" in h]
+    assert len(pressure_headers) == sum(s.unit == "Pa" for s in L.STATES + L.SIGNALS)
+    assert all(h.endswith(" abs]") or h.endswith(" gauge]") for h in pressure_headers)
+    assert frame["supply_pressure [MPa abs]"].iloc[0] == pytest.approx(0.701325, rel=1e-12)
+    si = result.to_dataframe(display_units=False)
+    assert "supply_pressure [Pa]" in si.columns and si["supply_pressure [Pa]"].iloc[0] == P_ATM + 6e5
+
+
+def test_csv_pressures_read_back_in_the_models_reference(result, tmp_path):
+    """Oracle: identity of the round trip. Written with its headers and read by
+    alpc.measured.records, each pressure comes back in the model's own reference: the absolute
+    supply pressure unchanged (1e-9 relative, from the CSV's decimal digits), and a gauge reading
+    of the same line converted to absolute by adding the ambient pressure."""
+    names = ["supply_pressure", "air_pressure_1", "delivery_pressure"]
+    frame = result.to_dataframe()[["time [s]"] + [f"{n} [{result.display(n)[1]}]" for n in names]]
+    path = tmp_path / "run.csv"
+    frame.to_csv(path, index=False, float_format="%.12g")
+    back = read_measurements(path, ambient_pressure=P_ATM)
+    for n in names:
+        np.testing.assert_allclose(back.signals[n], result.signals[n], rtol=1e-9)
+    gauge = tmp_path / "gauge.csv"
+    gauge.write_text("time [s],supply_pressure [MPa gauge]\n" + "".join(f"{k * 0.01},0.6\n" for k in range(30)))
+    assert read_measurements(gauge, ambient_pressure=P_ATM).signals["supply_pressure"] == pytest.approx(P_ATM + 6e5)
+
+
+def test_summary_keys_come_from_the_metric_catalogue(result):
+    """Oracle: one number, one name, one implementation. Every summary key that the catalogue
+    (design_metrics.METRICS) names holds exactly the design metric's value; every other scalar of
+    the summary is declared as a whole-run quantity; and the documented keys (README 'Outputs')
+    are all there."""
+    s = result.summary()
+    row = dm.design_metrics(result)
+    documented = {"mean_torque_Nm", "variance_torque", "mean_speed_rpm", "variance_speed", "mean_flow_lpm",
+                  "variance_flow", "mean_pressure_MPa", "variance_pressure", "strokes", "cycles", "cycle_period_s",
+                  "peak_pressure_MPa", "peak_pressure_whole_run_MPa", "air_mass_used_kg", "air_mass_per_cycle_kg",
+                  "efficiency_shaft_over_air_exergy", "metric_cycles"}
+    assert documented <= set(s)
+    for key, metric in dm.SUMMARY_KEYS.items():
+        assert metric in dm.METRIC_UNITS, key
+        assert s[key] == row[metric], key
+    scalars = {k for k, v in s.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+    assert scalars == set(dm.SUMMARY_KEYS) | set(summary_module.WHOLE_RUN_KEYS)
+    assert dm.summary_key("torque_mean") == "mean_torque_Nm"
+    assert dm.column_name(dm.SUMMARY_KEYS["mean_torque_Nm"]) == "torque_mean [N m]"
+    # the values themselves: torque 2 + 0.5 sin over whole periods has mean 2 (trapezoid, 1e-9)
+    assert s["mean_torque_Nm"] == pytest.approx(2.0, rel=1e-9)
+    assert s["mean_speed_rpm"] == pytest.approx(200.0 * 60.0 / (2.0 * math.pi), rel=1e-12)
+    assert (s["strokes"], s["cycles"], s["metric_cycles"], s["cycle_period_s"]) == (8, 4, 3, 2.0)
+
+
+def test_overview_figure_axes_labels_and_png(result, tmp_path):
+    """Oracle: plot_overview's docstring: five stacked panels on a shared time axis (torque,
+    speed, oil pressures, air pressures, piston with the valve on a twin axis), labelled with the
+    display units of the signals drawn; the saved PNG is a real, non-trivial image."""
+    fig = plot_overview(result)
+    axes = fig.axes
+    assert len(axes) == 6  # five panels and the valve's twin axis
+    labels = [ax.get_ylabel() for ax in axes]
+    assert labels == ["output torque [N m]", "motor speed [r/min]", "oil pressure [MPa gauge]",
+                      "air pressure [MPa abs]", "piston position [mm]", "valve direction [-]"]
+    assert axes[4].get_xlabel() == "time [s]"
+    drawn = [[line.get_label() for line in ax.get_lines() if not line.get_label().startswith("_")] for ax in axes]
+    assert drawn[2] == ["oil_pressure_A1", "oil_pressure_A2", "delivery_pressure"]
+    assert drawn[3] == ["air_pressure_1", "air_pressure_2"]
+    torque_line = axes[0].get_lines()[0]
+    np.testing.assert_array_equal(torque_line.get_ydata(), result.display("output_torque")[0])
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    path = tmp_path / "overview.png"
+    plot_overview(result, path=path)
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
