@@ -7,6 +7,7 @@ nothing written, and no simulation started.
 """
 import json
 
+import pandas as pd
 import pytest
 
 from alpc import cli, simulation
@@ -29,6 +30,13 @@ def test_validate_on_the_shipped_record(tmp_path, capsys):
     assert set(metrics["signals"]) == {"motor_flow", "motor_speed", "delivery_pressure"}
     speed = metrics["signals"]["motor_speed"]
     assert {"rmse", "nrmse", "r2", "mean_error", "measured_cycles", "simulated_cycles"} <= set(speed)
+    # mean error: its definition, mean(simulated - measured) over the aligned samples, recomputed from
+    # aligned.csv (rel 1e-9, abs 1e-6 r/min for the CSV's digits); and its sign from the physics: all
+    # three rig values of data/README.md (more damping, smaller C_d, more Coulomb friction) slow the
+    # rig against the set, so the simulation runs faster (measured +161 r/min)
+    aligned = pd.read_csv(out / "aligned.csv")
+    error = aligned["simulated_motor_speed [r/min]"] - aligned["measured_motor_speed [r/min]"]
+    assert speed["mean_error"] == pytest.approx(error.mean(), rel=1e-9, abs=1e-6)
     assert speed["mean_error"] > 0
     assert speed["measured_cycles"]["n_cycles"] >= 2
     html = (out / "report.html").read_text()

@@ -2,15 +2,20 @@
 import runpy
 from pathlib import Path
 
+import pytest
+
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 def test_simulate_paper_example(tmp_path):
-    """Oracle: the paper's claim 1 direction (a longer stroke does not lower the mean torque;
-    MODEL.md 6.3 found +1 %) and the cycle period growing with the stroke."""
+    """Oracles: the paper's claim 1 direction, strictly (a longer stroke raises the mean torque
+    and speed; in this model only weakly, under 2 %, as the stroke verdict of docs/studies.md
+    says: measured +0.07 %), and kinematics: the piston runs at nearly the same speed, so the cycle
+    period scales with the stroke, 1100/900 = 1.222, within 3 % (measured 1.219)."""
     module = runpy.run_path(str(EXAMPLES / "simulate_paper.py"))
     rows = module["main"](tmp_path)
-    (_, t900, _, _, c900), (_, t1100, _, _, c1100) = rows
-    assert t1100 >= t900 * 0.995
-    assert c1100 > c900
+    (_, t900, n900, _, c900), (_, t1100, n1100, _, c1100) = rows
+    assert 0.0 < (t1100 - t900) / t900 < 0.02
+    assert 0.0 < (n1100 - n900) / n900 < 0.02
+    assert c1100 / c900 == pytest.approx(1100.0 / 900.0, rel=0.03)
     assert (tmp_path / "overview_1100mm.png").stat().st_size > 10_000

@@ -1,5 +1,6 @@
 """Whole-model behaviour against analytic limits (MODEL.md 7.4) and the event logic (MODEL.md 3.2)."""
 import math
+import re
 
 import numpy as np
 import pytest
@@ -127,15 +128,21 @@ def test_default_operating_point_is_plausible(paper_run):
 
 
 def test_solver_failure_names_time_mode_and_advice():
-    """A starved integrator (20 steps per output) must fail loudly, not return a partial result."""
-    with pytest.raises(SolverError) as info:
+    """A starved integrator (20 steps per output) must fail loudly, not return a partial result:
+    CVODE's CV_TOO_MUCH_WORK, with the time it reached, the valve mode and what to try."""
+    with pytest.raises(SolverError, match=r"failed at t = [0-9.e-]+ s with valve direction \+1 .*"
+                                          r"too much work.*CV_TOO_MUCH_WORK.*; try ") as info:
         simulate("paper", Scenario(duration=1.0, max_steps=20))
-    message = str(info.value)
-    assert "t = " in message and "valve direction" in message and "try" in message
+    assert "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("options", [dict(duration=0.0), dict(duration=-1.0), dict(output_step=0.0),
-                                     dict(duration=1.0, output_step=2.0), dict(rtol=1.0)])
-def test_bad_scenario(options):
-    with pytest.raises(ScenarioError):
+@pytest.mark.parametrize("options, message", [
+    (dict(duration=0.0), "scenario duration = 0.0 must be > 0 s and <= 3600 s"),
+    (dict(duration=-1.0), "scenario duration = -1.0 must be > 0 s and <= 3600 s"),
+    (dict(output_step=0.0), "scenario output_step = 0.0 must be > 0 s and <= the duration (30 s)"),
+    (dict(duration=1.0, output_step=2.0), "scenario output_step = 2.0 must be > 0 s and <= the duration (1 s)"),
+    (dict(rtol=1.0), "scenario rtol = 1.0 must be between 1e-12 and 1e-2")])
+def test_bad_scenario(options, message):
+    """Oracle: the error rule: one line naming the field, its value and the allowed range."""
+    with pytest.raises(ScenarioError, match=re.escape(message)):
         Scenario(**options)

@@ -2,6 +2,7 @@
 study end to end against direct simulation."""
 import json
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -10,7 +11,11 @@ from alpc.analysis.design_metrics import column_name
 from alpc.errors import ParameterError, ScenarioError
 from alpc.simulation import simulate
 from alpc.studies.paper import STUDIES, StudyResult, parse_values
-from alpc.studies.paper_report import verdict_area_ratio, verdict_input_pressure, verdict_stroke
+from alpc.model.derived import derived_quantities
+from alpc.parameters import load_parameter_set
+from alpc.results import Result
+from alpc.studies.paper_report import (VERDICTS, verdict_area_ratio, verdict_input_pressure, verdict_orifice,
+                                       verdict_stroke, verdict_waveform)
 
 
 def test_parse_values_units_and_ranges():
@@ -64,6 +69,65 @@ def test_area_ratio_and_pressure_verdict_rules():
     growing = _fake("input_pressure", p, torque_mean=[1.9, 2.0, 2.1], torque_variance=[0.26, 0.30, 0.33],
                     speed_variance=[3e5, 3.1e5, 3.1e5])
     assert verdict_input_pressure(growing).status == "partly reproduced"
+
+
+def test_orifice_verdict_rules():
+    """Known answers on the fine grid 2.0-4.5 mm with the paper's 2.5/3.0/3.5 mm inside it:
+    flow and speed rising, the cycle shortening and the flow gain per step falling is
+    'reproduced'; the same with a constant gain (no saturation) or a cycle that does not shorten
+    is 'partly reproduced'; a falling flow is 'not reproduced'."""
+    x = tuple(np.round(np.arange(2.0, 4.51, 0.5), 3) * 1e-3)
+    paper = (2.5e-3, 3.0e-3, 3.5e-3)
+
+    def study(flow, period):
+        from alpc.studies.runner import parameter_column
+
+        table = pd.DataFrame({parameter_column(STUDIES["orifice"].parameter): x, "status": "ok",
+                              column_name("flow_mean"): flow, column_name("speed_mean"): [100 * q for q in flow],
+                              column_name("cycle_period"): period})
+        return StudyResult(STUDIES["orifice"], table, x, paper)
+
+    saturating = [30.0 * (1.0 - np.exp(-v / 2.5e-3)) for v in x]   # gains 3.4 ... 1.1 L/min per step
+    linear = [10.0 + 4000.0 * v for v in x]                          # gains 2 L/min per step, constant
+    shorter = [8.0 - 500.0 * v for v in x]
+    assert verdict_orifice(study(saturating, shorter)).status == "reproduced"
+    assert "saturating: yes" in verdict_orifice(study(saturating, shorter)).evidence
+    assert verdict_orifice(study(linear, shorter)).status == "partly reproduced"
+    assert verdict_orifice(study(saturating, [6.0] * len(x))).status == "partly reproduced"
+    assert verdict_orifice(study(saturating[::-1], shorter)).status == "not reproduced"
+    assert set(VERDICTS) == {"stroke", "area_ratio", "orifice", "input_pressure"}
+
+
+def _waveform_result(peak_at, fall_time, startup_drop=True):
+    """Reversals at 1..9 s (the window's strokes are [3, 4], ..., [8, 9] s). In each stroke the
+    torque ramps from 1 to 3 N m until ``peak_at`` of the stroke, then falls linearly back to 1 N m
+    over ``fall_time`` [s]. Before the first trigger (0.97 s) the delivery pressure rises to 1.5
+    times the motor's breakout pressure at 0.3 s and then drops to half of it (or stays)."""
+    pset = load_parameter_set("paper")
+    breakout = derived_quantities(pset)["breakout_pressure"]
+    t = np.arange(10001) / 1000.0
+    phase = t % 1.0
+    ramp = 1.0 + 2.0 * np.minimum(phase / peak_at, 1.0)
+    torque = np.where(phase <= peak_at, ramp, np.maximum(1.0, 3.0 - 2.0 * (phase - peak_at) / fall_time))
+    pressure = np.interp(t, [0.0, 0.3, 0.9, 10.0], [0.0, 1.5, 0.5 if startup_drop else 1.5, 1.0]) * breakout
+    reversals = [float(k) for k in range(1, 10)]
+    return Result(t=t, signals={"output_torque": torque, "delivery_pressure": pressure}, units={}, descriptions={},
+                  reversal_times=reversals, trigger_times=[r - 0.03 for r in reversals], quadratures={},
+                  reversal_quadratures=[], statistics={}, parameters=pset, scenario=None, version="test")
+
+
+def test_waveform_verdict_rules():
+    """Known answers for claim 5's criteria: a late peak (0.8 of the stroke) with a fall to half
+    within 1 % of the stroke and a start-up pressure peak above breakout that then drops 67 % is
+    'reproduced'; a late peak that falls slowly (over 30 % of the stroke), or a start-up peak that
+    does not drop, is 'partly reproduced'; peaks early in the stroke (0.3) are 'not reproduced'."""
+    good = verdict_waveform(_waveform_result(0.8, 0.01))
+    assert good.status == "reproduced"
+    assert "6 of 6 strokes peak in their second half, 6 of 6 fall to half their peak" in good.evidence
+    slow = verdict_waveform(_waveform_result(0.6, 0.3))
+    assert slow.status == "partly reproduced" and "0 of 6 fall to half" in slow.evidence
+    assert verdict_waveform(_waveform_result(0.8, 0.01, startup_drop=False)).status == "partly reproduced"
+    assert verdict_waveform(_waveform_result(0.3, 0.01)).status == "not reproduced"
 
 
 def test_orifice_study_end_to_end(tmp_path, capsys):

@@ -7,6 +7,7 @@ DataError whose one-line message names the file and the column or line.
 import hashlib
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -171,7 +172,7 @@ def test_bad_files_are_rejected_with_one_clear_line(tmp_path, case):
     or line (checked by the expected fragments)."""
     text, fragments = BAD_FILES[case]
     path = write(tmp_path, text)
-    with pytest.raises(DataError) as info:
+    with pytest.raises(DataError, match=re.escape(fragments[-1])) as info:
         read_measurements(path)
     message = str(info.value)
     assert "\n" not in message and "run.csv" in message
@@ -206,7 +207,7 @@ def test_bad_mapping_files(tmp_path):
         path = tmp_path / name
         if text is not None:
             path.write_text(text)
-        with pytest.raises(DataError) as info:
+        with pytest.raises(DataError, match=re.escape(fragment)) as info:
             read_measurements(csv, mapping=path)
         assert fragment in str(info.value) and "\n" not in str(info.value), (name, str(info.value))
     assert read_mapping(write(tmp_path, 'time = "t_ms [ms]"\n[signals]\nmotor_flow = "Q"\n', "ok.toml"))["entries"]

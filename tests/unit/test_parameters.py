@@ -1,6 +1,7 @@
 """Parameter catalogue, sets, units and validation. Oracles: the values written in the set files
 and MODEL.md section 5, pint conversions, and the error contract (name, value, expectation, origin)."""
 import math
+import re
 
 import pytest
 
@@ -84,7 +85,7 @@ def test_with_values_is_immutable(paper):
     changed = paper.with_values({"converter.stroke": "700 mm"}, origin="--set", numbers_are_si=False)
     assert changed["converter.stroke"] == pytest.approx(0.7)
     assert paper["converter.stroke"] == pytest.approx(0.9)
-    with pytest.raises(TypeError):
+    with pytest.raises(TypeError, match="does not support item assignment"):
         paper.values["converter.stroke"] = 1.0
 
 
@@ -110,7 +111,7 @@ def test_with_values_is_immutable(paper):
 ])
 def test_bad_values_give_one_clear_error(paper, changes, fragments):
     """Oracle: the error contract of STYLE.md item 8: parameter, value, expectation, origin."""
-    with pytest.raises(ParameterError) as info:
+    with pytest.raises(ParameterError, match=re.escape(fragments[0])) as info:
         paper.with_values(changes, origin="my.toml", numbers_are_si=False)
     message = str(info.value)
     assert "\n" not in message
