@@ -52,10 +52,9 @@ def summarize(result) -> dict[str, Any]:
             out[_key(f"{s.key}_variance")] = None
         out[_key("pressure_max")] = None
         out[_key("cycle_period")] = None
-    out["peak_pressure_whole_run_MPa"] = float(result.signals["delivery_pressure"].max() * 1e-6)
+    out["peak_pressure_whole_run_MPa"] = float(dm.signal(result, "pressure").max())
     out["air_mass_used_kg"] = result.quadratures["regulator_air_mass"]
-    out["variance_units"] = {"torque": "(N*m)^2", "speed": "(r/min)^2", "flow": "(L/min)^2",
-                             "pressure": "MPa^2"}
+    out["variance_units"] = {s.key: dm.METRIC_UNITS[f"{s.key}_variance"] for s in dm.SIGNALS}
     out["solver"] = dict(result.statistics)
     out["scenario"] = result.scenario.to_dict()
     out["parameter_set"] = result.parameters.name

@@ -61,7 +61,7 @@ def _index(slots):
     return {s.name: i for i, s in enumerate(slots)}
 
 
-# --- continuous states --------------------------------------------------------------------------------
+# --- continuous states ----------------------------------------------------------------------
 STATES = (
     Slot("piston_position", "m", 1e-1, "piston-rod position x, 0 at the side-1 end", symbol="X"),
     Slot("piston_velocity", "m/s", 1e-1, "piston velocity u = dx/dt", symbol="U"),

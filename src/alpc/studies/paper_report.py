@@ -123,7 +123,7 @@ def verdict_orifice(res) -> Verdict:
         "partly reproduced" if rising else "not reproduced")
     return Verdict("3. A larger orifice greatly raises flow, speed and torque and speeds up the cycle, "
                    "with diminishing returns beyond about 3.5 mm.", status,
-                   f"R = 2.5/3.0/3.5 mm: mean flow {_fmt(q)} L/min, mean speed {_fmt(n)} r/min, cycle "
+                   f"orifice d_or = 2.5/3.0/3.5 mm: mean flow {_fmt(q)} L/min, mean speed {_fmt(n)} r/min, cycle "
                    f"period {_fmt(period)} s. On the fine grid (2.0-4.5 mm) the flow gain per step falls "
                    f"from {gains[0]:.3g} to {gains[-1]:.3g} L/min (saturating: {'yes' if saturating else 'no'}).")
 
