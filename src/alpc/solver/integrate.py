@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from alpc.solver.sundials import CV_BDF, CV_ROOT_RETURN, CV_SUCCESS, CV_TSTOP_RETURN, flag_text
+from alpc.solver.sundials import (CV_BDF, CV_ROOT_RETURN, CV_SUCCESS, CV_TSTOP_RETURN, SUN_COMM_NULL,
+                                  SUN_SUCCESS, flag_text)
 from alpc.errors import SolverError
 from alpc.model import layout as L
 
@@ -66,7 +67,7 @@ class _Cvode:
         self.cv = libs["cvode"]
         self.nv = libs["nvecserial"]
         self.ctx = ctypes.c_void_p()
-        if libs["core"].SUNContext_Create(0, ctypes.byref(self.ctx)) != CV_SUCCESS:  # SUN_SUCCESS is 0 too
+        if libs["core"].SUNContext_Create(SUN_COMM_NULL, ctypes.byref(self.ctx)) != SUN_SUCCESS:
             raise SolverError("SUNDIALS could not create its context; reinstall with 'pip install scikit-sundae'")
         libs["core"].SUNContext_ClearErrHandlers(self.ctx)  # our own messages replace its stderr output
         self.buffer = buffer

@@ -19,6 +19,8 @@ from alpc.errors import SolverError
 
 c_double, c_int, c_long, c_int64, vp = ctypes.c_double, ctypes.c_int, ctypes.c_long, ctypes.c_int64, ctypes.c_void_p
 
+SUN_SUCCESS = 0    # return code of the SUNDIALS core functions (SUNContext_Create, ...)
+SUN_COMM_NULL = 0  # "no MPI communicator", for a serial SUNContext
 # CVODE's constants (cvode/cvode.h; the SUNDIALS CVODE guide, "CVODE Constants").
 CV_ADAMS, CV_BDF = 1, 2               # linear multistep method for CVodeCreate
 CV_NORMAL, CV_ONE_STEP = 1, 2         # task for CVode: return at the output time, or after one step
