@@ -130,23 +130,28 @@ def test_summary_keys_come_from_the_metric_catalogue(result):
 
 
 def test_overview_figure_axes_labels_and_png(result, tmp_path):
-    """Oracle: plot_overview's docstring: five stacked panels on a shared time axis (torque,
-    speed, oil pressures, air pressures, piston with the valve on a twin axis), labelled with the
-    display units of the signals drawn; the saved PNG is a real, non-trivial image."""
-    fig = plot_overview(result)
-    axes = fig.axes
-    assert len(axes) == 6  # five panels and the valve's twin axis
-    labels = [ax.get_ylabel() for ax in axes]
-    assert labels == ["output torque [N m]", "motor speed [r/min]", "oil pressure [MPa gauge]",
-                      "air pressure [MPa abs]", "piston position [mm]", "valve direction [-]"]
-    assert axes[4].get_xlabel() == "time [s]"
-    drawn = [[line.get_label() for line in ax.get_lines() if not line.get_label().startswith("_")] for ax in axes]
-    assert drawn[2] == ["oil_pressure_A1", "oil_pressure_A2", "delivery_pressure"]
-    assert drawn[3] == ["air_pressure_1", "air_pressure_2"]
-    torque_line = axes[0].get_lines()[0]
-    np.testing.assert_array_equal(torque_line.get_ydata(), result.display("output_torque")[0])
+    """Oracle: plot_overview's docstring: panels for torque, speed, oil pressures, air pressures
+    and the piston with the valve on a twin axis, on a shared time axis, each labelled with the
+    display unit of what it draws (pressures with their reference) and drawing the result's
+    values in that unit; the saved PNG is a real, non-trivial image."""
     import matplotlib.pyplot as plt
 
+    fig = plot_overview(result)
+    by_label = {ax.get_ylabel(): ax for ax in fig.axes}
+    expected = {"output torque [N m]": ["output_torque"], "motor speed [r/min]": ["motor_speed"],
+                "oil pressure [MPa gauge]": ["oil_pressure_A1", "oil_pressure_A2", "delivery_pressure"],
+                "air pressure [MPa abs]": ["air_pressure_1", "air_pressure_2"],
+                "piston position [mm]": ["piston_position"], "valve direction [-]": ["valve_direction"]}
+    assert set(expected) <= set(by_label)
+    for label, names in expected.items():
+        lines = {line.get_label(): line for line in by_label[label].get_lines()}
+        assert set(names) <= set(lines), label
+        for name in names:
+            y = lines[name].get_ydata()
+            want = result.signals[name] if name == "valve_direction" else result.display(name)[0]
+            np.testing.assert_array_equal(y, want)
+            assert L.SLOTS.get(name) is None or L.SLOTS[name].display_unit in label
+    assert "time [s]" in [ax.get_xlabel() for ax in fig.axes]
     plt.close(fig)
     path = tmp_path / "overview.png"
     plot_overview(result, path=path)
