@@ -120,7 +120,9 @@ def test_summary_keys_come_from_the_metric_catalogue(result):
         assert metric in dm.METRIC_UNITS, key
         assert s[key] == row[metric], key
     scalars = {k for k, v in s.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
-    assert scalars == set(dm.SUMMARY_KEYS) | set(summary_module.WHOLE_RUN_KEYS)
+    assert scalars == set(dm.SUMMARY_KEYS) | set(summary_module.WHOLE_RUN_KEYS), (
+        "declare every number of the summary: a window metric in design_metrics.METRICS (summary_key), "
+        "a whole-run number in analysis.summary.WHOLE_RUN_KEYS")
     assert dm.summary_key("torque_mean") == "mean_torque_Nm"
     assert dm.column_name(dm.SUMMARY_KEYS["mean_torque_Nm"]) == "torque_mean [N m]"
     # the values themselves: torque 2 + 0.5 sin over whole periods has mean 2 (trapezoid, 1e-9)
