@@ -1,0 +1,66 @@
+"""``alpc explore``: the design explorer, one page served locally (Panel on Bokeh)."""
+from __future__ import annotations
+
+import signal
+import sys
+
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
+
+
+def register(sub) -> None:
+    exp = sub.add_parser("explore", help="explore a design live in the browser: sliders, curves, metrics")
+    exp.add_argument("--params", default="paper", help="built-in set name or TOML file to start from (default: paper)")
+    exp.add_argument("--port", type=int, default=5006, help="TCP port (default 5006)")
+    exp.add_argument("--host", default="127.0.0.1",
+                     help="address to listen on (default 127.0.0.1: this machine only; the page has no authentication)")
+    exp.add_argument("--duration", default="30s", help="starting scenario duration (default 30s, at most 120 s)")
+    exp.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    exp.set_defaults(func=_cmd_explore)
+
+
+def _cmd_explore(args) -> int:
+    from alpc.cli.options import time_value
+    from alpc.errors import ScenarioError
+    from alpc.explore.core import explore, explorer_scenario
+    from alpc.parameters import load_parameter_set
+
+    if not 0 <= args.port <= 65535:
+        raise ScenarioError(f"--port {args.port} must be between 0 and 65535")
+    pset = load_parameter_set(args.params)
+    duration = time_value(args.duration, "--duration")
+    scenario = explorer_scenario(duration)
+    explore(pset, scenario)  # fails here, before serving, if the design cannot run; and loads the compiled model
+
+    import panel as pn
+
+    from alpc.explore.app import page
+
+    if args.host not in LOOPBACK:
+        print(f"alpc: warning: listening on {args.host}: anyone who can reach this address can use the page; "
+              f"it has no authentication", file=sys.stderr)
+    server = pn.serve(lambda: page(pset, scenario.duration), port=args.port, address=args.host,
+                      websocket_origin=[f"{args.host}:{args.port}", f"localhost:{args.port}",
+                                        f"127.0.0.1:{args.port}"],
+                      show=False, start=False, title="alpc explore", verbose=False)
+    shown = f"[{args.host}]" if ":" in args.host else args.host
+    url = f"http://{shown}:{server.port}/"
+    interrupted = []
+
+    def stop(*_):  # Ctrl-C: stop the loop, then exit 130 like every command
+        interrupted.append(True)
+        server.io_loop.asyncio_loop.call_soon_threadsafe(server.io_loop.stop)
+
+    signal.signal(signal.SIGINT, stop)
+    server.start()
+    print(f"alpc explore: parameter set '{pset.name}' at {url} (Ctrl-C to stop)", flush=True)
+    if not args.no_browser:
+        import webbrowser
+
+        server.io_loop.add_callback(lambda: webbrowser.open(url))
+    try:
+        server.io_loop.start()
+    finally:
+        server.stop()
+    if interrupted:
+        raise KeyboardInterrupt
+    return 0

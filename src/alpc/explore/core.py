@@ -1,0 +1,231 @@
+"""``explore(parameters, scenario) -> Exploration``: what the design explorer's page shows, with no
+web framework in sight, so it is tested like any other function.
+
+The page is a thin layer over three things here:
+
+- :func:`apply_changes` turns the page's values (numbers in display units, or choice text) into a
+  :class:`~alpc.parameters.ParameterSet` through the set's own validation (``with_values``);
+- :func:`explorer_scenario` makes the :class:`~alpc.simulation.Scenario`, with the duration capped
+  at :data:`MAX_DURATION_S` so a page cannot ask for an hour-long run;
+- :func:`explore` simulates and returns the traces (display units, thinned for the screen by a
+  min/max envelope that keeps every peak) and the metric table, taken from
+  :meth:`alpc.results.Result.summary` (one implementation for ``alpc simulate``, sweeps and here).
+"""
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from alpc.errors import ParameterError, ScenarioError
+from alpc.parameters import SPECS_BY_NAME, ParameterSet
+from alpc.simulation import Scenario, simulate
+
+#: The paper's four design parameters, the explorer's default sliders.
+PAPER_PARAMETERS = ("converter.area_ratio", "converter.stroke", "hydraulics.orifice_diameter", "supply.pressure")
+
+#: Longest scenario the page may ask for [s] (a 120 s run takes about 0.3 s).
+MAX_DURATION_S = 120.0
+DEFAULT_DURATION_S = 30.0  # as `alpc simulate`: ten strokes of the paper's design
+
+#: Slider spans of the paper's parameters in display units (start, end, step): the paper's studies
+#: and their finer grids with a margin, inside each parameter's allowed range.
+PAPER_SPANS = {"converter.area_ratio": (3.0, 16.0, 0.5), "converter.stroke": (300.0, 1500.0, 10.0),
+               "hydraulics.orifice_diameter": (1.0, 6.0, 0.1), "supply.pressure": (0.2, 1.0, 0.01)}
+
+#: Curves the page draws: (panel key, y-axis title, signals). Torque and speed as the paper's
+#: Figures 7-8, then the pressures and the piston.
+PANELS = (("torque", "output torque [N m]", ("output_torque",)),
+          ("speed", "motor speed [r/min]", ("motor_speed",)),
+          ("oil", "oil pressure [MPa gauge]", ("oil_pressure_A1", "oil_pressure_A2", "delivery_pressure")),
+          ("air", "air pressure [MPa abs]", ("air_pressure_1", "air_pressure_2")),
+          ("piston", "piston position [mm]", ("piston_position",)))
+
+#: Metric table rows: (summary key, label, display unit, factor from the summary's unit).
+METRIC_ROWS = (("mean_torque_Nm", "mean torque", "N m", 1.0),
+               ("variance_torque", "torque variance", "(N m)^2", 1.0),
+               ("mean_speed_rpm", "mean speed", "r/min", 1.0),
+               ("variance_speed", "speed variance", "(r/min)^2", 1.0),
+               ("mean_flow_lpm", "mean flow", "L/min", 1.0),
+               ("variance_flow", "flow variance", "(L/min)^2", 1.0),
+               ("cycle_period_s", "cycle period", "s", 1.0),
+               ("peak_pressure_MPa", "peak delivery pressure", "MPa gauge", 1.0),
+               ("air_mass_per_cycle_kg", "air per cycle", "g", 1e3),
+               ("efficiency_shaft_over_air_exergy", "efficiency (load work / air exergy)", "%", 100.0),
+               ("metric_cycles", "cycles averaged", "-", 1.0))
+
+#: Points per trace sent to the browser (min/max envelope of the 1 ms samples).
+SCREEN_POINTS = 4000
+
+
+@dataclass(frozen=True)
+class SliderRange:
+    """A slider for one float parameter, in its display unit: ``start``, ``end``, ``step``,
+    ``value``; ``unit`` and ``allowed`` (the catalogue's range text) label it."""
+
+    name: str
+    start: float
+    end: float
+    step: float
+    value: float
+    unit: str
+    allowed: str
+
+
+@dataclass(frozen=True)
+class Trace:
+    """One curve in display units: ``t`` [s], ``y`` [``unit``]."""
+
+    name: str
+    t: np.ndarray
+    y: np.ndarray
+    unit: str
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One row of the metric table; ``value`` is None when the run has too few cycles."""
+
+    key: str
+    label: str
+    value: float | None
+    unit: str
+
+
+@dataclass(frozen=True)
+class Exploration:
+    """What the page shows for one design: the traces by signal name, the metric rows, the
+    summary they came from, and the time the simulation (with its summary) took [s]."""
+
+    parameters: ParameterSet
+    scenario: Scenario
+    traces: dict[str, Trace]
+    metrics: tuple[Metric, ...]
+    summary: dict[str, Any]
+    simulation_time_s: float
+    result: Any
+
+    def metric(self, key: str) -> float | None:
+        return next(m.value for m in self.metrics if m.key == key)
+
+    def parameters_toml(self) -> str:
+        """The design as a parameter file that ``alpc simulate --params`` reads."""
+        return self.parameters.to_toml()
+
+    def data_csv(self) -> bytes:
+        """Every signal at every sample, as ``alpc simulate`` writes ``timeseries.csv``."""
+        from alpc.io.outputs import write_table_csv
+
+        with tempfile.TemporaryDirectory(prefix="alpc-explore-") as folder:
+            path = Path(folder) / "timeseries.csv"
+            write_table_csv(self.result.to_dataframe(), path)
+            return path.read_bytes()
+
+
+def _nice_step(span: float) -> float:
+    """A 1-2-5 step giving about 200 slider positions over ``span``."""
+    raw = span / 200.0
+    power = 10.0 ** math.floor(math.log10(raw))
+    return float(f"{next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= raw):.1g}")
+
+
+def slider_range(pset: ParameterSet, name: str) -> SliderRange:
+    """The slider of float parameter ``name``: the paper's span for the paper's four, otherwise a
+    quarter to four times the current value, always inside the allowed range."""
+    from alpc.parameters.units import from_si
+
+    spec = SPECS_BY_NAME.get(name)
+    if spec is None or spec.kind != "float":
+        raise ParameterError(f"{name} must be a float parameter of the catalogue to get a slider")
+    value = from_si(pset[name], spec)
+    low = from_si(spec.low, spec) if math.isfinite(spec.low) else -math.inf
+    high = from_si(spec.high, spec) if math.isfinite(spec.high) else math.inf
+    if name in PAPER_SPANS:
+        start, end, step = PAPER_SPANS[name]
+    else:
+        start, end = sorted((value / 4.0, value * 4.0)) if value != 0.0 else (-1.0, 1.0)
+        step = None
+    # keep a margin from an exclusive bound (sliders include their ends)
+    if start < low or (start == low and not spec.low_inclusive):
+        start = low if spec.low_inclusive else low + 0.01 * (value - low)
+    if end > high or (end == high and not spec.high_inclusive):
+        end = high if spec.high_inclusive else high - 0.01 * (high - value)
+    step = step or _nice_step(end - start)
+    start, end = min(start, value), max(end, value)
+    return SliderRange(name, start, end, step, value, spec.display_unit, spec.range_text())
+
+
+def apply_changes(base: ParameterSet, changes: Mapping[str, Any], origin: str = "explorer") -> ParameterSet:
+    """``base`` with the page's values: floats in each parameter's display unit, bools, choice
+    text. Everything goes through :meth:`ParameterSet.with_values` (range and consistency checks);
+    unknown names are refused there with suggestions."""
+    texts = {}
+    for name, value in changes.items():
+        spec = SPECS_BY_NAME.get(name)
+        if spec is not None and spec.kind in ("float", "float_or_auto"):
+            if spec.kind == "float_or_auto" and isinstance(value, str) and value.strip().lower() == "auto":
+                value = "auto"
+            else:  # a number only: the page never hands unit text (or anything else) to the parser
+                try:
+                    number = float(value) if not isinstance(value, bool) else math.nan
+                except (TypeError, ValueError):
+                    number = math.nan
+                if not math.isfinite(number):
+                    expected = "a number" + (" or auto" if spec.kind == "float_or_auto" else "")
+                    raise ParameterError(f"{name} = {value!r} must be {expected} in "
+                                         f"{spec.display_unit or 'no unit'} (from {origin})")
+                value = f"{number!r} {spec.display_unit}".strip()
+        texts[name] = value
+    return base.with_values(texts, origin=origin, numbers_are_si=False)
+
+
+def explorer_scenario(duration: float = DEFAULT_DURATION_S) -> Scenario:
+    """The scenario of one page run: ``duration`` [s], at most :data:`MAX_DURATION_S`; the other
+    settings are ``alpc simulate``'s defaults, so the page's numbers are the command's."""
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not duration <= MAX_DURATION_S:
+        raise ScenarioError(f"scenario duration = {duration!r} s must be at most {MAX_DURATION_S:g} s in the "
+                            f"explorer (from the page); use alpc simulate for longer runs")
+    return Scenario(duration=float(duration))
+
+
+def envelope(t: np.ndarray, y: np.ndarray, points: int = SCREEN_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """Thin (t, y) to at most ``points`` samples keeping, in each of ``points // 2`` buckets, its
+    minimum and its maximum in time order: the screen shows every peak of the 1 ms samples."""
+    n = len(t)
+    buckets = points // 2
+    if n <= points or buckets < 1:
+        return t, y
+    size = math.ceil(n / buckets)
+    pad = (-n) % size
+    yp = np.concatenate([y, np.full(pad, y[-1])]).reshape(-1, size)
+    base = np.arange(yp.shape[0]) * size
+    lo, hi = base + yp.argmin(axis=1), base + yp.argmax(axis=1)
+    index = np.minimum(np.sort(np.stack([lo, hi], axis=1), axis=1).ravel(), n - 1)
+    index = np.unique(np.concatenate([[0], index, [n - 1]]))
+    return t[index], y[index]
+
+
+def explore(parameters: ParameterSet, scenario: Scenario | None = None) -> Exploration:
+    """Simulate ``parameters`` over ``scenario`` (default :func:`explorer_scenario`) and return what
+    the page shows. Raises ParameterError/ScenarioError for bad input, SolverError if the run fails."""
+    scenario = scenario or explorer_scenario()
+    if scenario.duration > MAX_DURATION_S:
+        explorer_scenario(scenario.duration)  # the explorer's own cap, with its message
+    started = time.perf_counter()
+    result = simulate(parameters, scenario)
+    summary = result.summary()
+    elapsed = time.perf_counter() - started
+    traces = {}
+    for _, _, names in PANELS:
+        for name in names:
+            values, unit = result.display(name)
+            t, y = envelope(result.t, values)
+            traces[name] = Trace(name, t, y, unit)
+    metrics = tuple(Metric(key, label, None if summary.get(key) is None else float(summary[key]) * factor, unit)
+                    for key, label, unit, factor in METRIC_ROWS)
+    return Exploration(parameters, scenario, traces, metrics, summary, elapsed, result)
