@@ -50,18 +50,18 @@ class ExplorerPage:
         self.parameter_box = pn.Column(sizing_mode="stretch_width")
         for name in PAPER_PARAMETERS:
             self.add_parameter(name, run=False)
-        self.duration = pn.widgets.FloatSlider(name="scenario duration [s]", start=5.0, end=MAX_DURATION_S,
+        self.duration = pn.widgets.FloatSlider(label="scenario duration [s]", start=5.0, end=MAX_DURATION_S,
                                                step=1.0, value=float(duration), css_classes=["alpc-duration"],
                                                sizing_mode="stretch_width")
         self.duration.param.watch(self._changed, "value")
         self.picker = pn.widgets.AutocompleteInput(
-            name="add a parameter (any of the catalogue)", options=[s.name for s in SPECS], restrict=True,
+            label="add a parameter (any of the catalogue)", options=[s.name for s in SPECS], restrict=True,
             case_sensitive=False, search_strategy="includes", min_characters=1,
             placeholder="e.g. load.external_torque", css_classes=["alpc-picker"], sizing_mode="stretch_width")
         self.picker.param.watch(self._picked, "value")
-        self.pin = pn.widgets.Button(name="pin as baseline", button_type="primary", css_classes=["alpc-pin"])
+        self.pin = pn.widgets.Button(label="pin as baseline", color="primary", css_classes=["alpc-pin"])
         self.pin.on_click(lambda event: self.pin_baseline())
-        self.reset_button = pn.widgets.Button(name="reset", css_classes=["alpc-reset"])
+        self.reset_button = pn.widgets.Button(label="reset", css_classes=["alpc-reset"])
         self.reset_button.on_click(lambda event: self.reset())
         self.download_parameters = pn.widgets.FileDownload(
             callback=self._parameters_file, filename="explored.toml", label="download parameters (TOML)",
@@ -96,14 +96,14 @@ class ExplorerPage:
         if spec.kind == "float":
             r = slider_range(self.base, name)
             label = f"{name} [{r.unit or '-'}]  (allowed {r.allowed})"
-            widget = pn.widgets.FloatSlider(name=label, start=r.start, end=r.end, step=r.step, value=r.value, **common)
+            widget = pn.widgets.FloatSlider(label=label, start=r.start, end=r.end, step=r.step, value=r.value, **common)
         elif spec.kind == "bool":
-            widget = pn.widgets.Select(name=name, options=["true", "false"], value="true" if value else "false", **common)
+            widget = pn.widgets.Select(label=name, options=["true", "false"], value="true" if value else "false", **common)
         elif spec.kind == "choice":
-            widget = pn.widgets.Select(name=name, options=list(spec.choices), value=value, **common)
+            widget = pn.widgets.Select(label=name, options=list(spec.choices), value=value, **common)
         else:  # float_or_auto: "auto" or a number in the display unit
             shown = self.base.quantity_text(name).split(" ")[0]
-            widget = pn.widgets.TextInput(name=f"{name} [{spec.display_unit}] (a number or auto)", value=shown, **common)
+            widget = pn.widgets.TextInput(label=f"{name} [{spec.display_unit}] (a number or auto)", value=shown, **common)
         widget.param.watch(self._changed, "value")
         self.widgets[name] = widget
         self.parameter_box.append(widget)

@@ -1,0 +1,59 @@
+"""The explorer's page objects driven from Python (no server, no browser).
+
+Oracles: ``alpc.simulate`` + ``Result.summary()`` for the design the widgets describe (the shown
+mean torque equals it to the 5 significant digits displayed); the parameter set's validation
+(the failing design's own message is shown); the previous curves stay unchanged (exact).
+"""
+from __future__ import annotations
+
+import re
+
+import pytest
+
+pn = pytest.importorskip("panel", reason="panel is not installed (pip install '.[explore]')")
+
+from alpc.explore.app import ExplorerPage  # noqa: E402
+from alpc.parameters import load_parameter_set  # noqa: E402
+from alpc.simulation import simulate  # noqa: E402
+
+
+def shown(page, key):
+    match = re.search(rf'data-key="{key}"[^>]*>([^<]*)<', page.table.object)
+    return float(match.group(1))
+
+
+@pytest.fixture(scope="module")
+def page():
+    p = ExplorerPage(load_parameter_set("paper"), duration=20.0)
+    assert p.runner.wait(60)
+    return p
+
+
+def test_slider_change_shows_the_simulated_design(page):
+    """Oracle: simulate() of the set with supply pressure 0.7 MPa over 20 s; the table shows its mean
+    torque to the 5 significant digits displayed; pinning keeps the old value as the baseline."""
+    before = shown(page, "mean_torque_Nm")
+    page.pin_baseline()
+    page.widgets["supply.pressure"].value = 0.7
+    assert page.runner.wait(60)
+    expected = simulate(load_parameter_set("paper").with_values({"supply.pressure": 7e5}), duration=20.0).summary()
+    assert shown(page, "mean_torque_Nm") == pytest.approx(expected["mean_torque_Nm"], rel=1e-4)
+    assert shown(page, "mean_torque_Nm") != pytest.approx(before, rel=1e-3)
+    assert re.search(rf'class="alpc-baseline" data-key="mean_torque_Nm"[^>]*>{before:.5g}<', page.table.object)
+    assert 'data-state="idle"' in page.status.object
+
+
+def test_failing_design_shows_the_message_and_keeps_the_curves(page):
+    """Oracle: the parameter set's consistency rule (Coulomb friction <= static friction) gives the
+    message; the curves are those of the last design that ran, unchanged."""
+    torque = page.sources["output_torque"].data["t"].copy(), page.sources["output_torque"].data["y"].copy()
+    page.add_parameter("friction.coulomb")
+    page.widgets["friction.coulomb"].value = page.widgets["friction.coulomb"].end
+    assert page.runner.wait(60)
+    assert page.error.visible and "must not exceed friction.static" in page.error.object
+    assert 'data-failed="1"' in page.status.object
+    assert (page.sources["output_torque"].data["y"] == torque[1]).all()
+    page.reset()
+    assert page.runner.wait(60)
+    assert not page.error.visible
+    assert page.widgets["converter.stroke"].value == 900.0 and page.widgets["supply.pressure"].value == 0.6
