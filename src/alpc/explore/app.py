@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import html
 import io
+import json
 from functools import partial
 
 import panel as pn
@@ -42,6 +43,7 @@ class ExplorerPage:
         self.doc = pn.state.curdoc  # None outside a server (the unit tests drive the page directly)
         self.widgets: dict[str, pn.widgets.Widget] = {}
         self.current = self.baseline = None
+        self.shown_values: dict = {}  # the widget values of the run on screen
         self.runs = 0
         self.requested = 0  # id of the latest request; a run of an older one is not the last
         self._quiet = False  # True while reset sets many widgets: one run, not one per widget
@@ -161,12 +163,12 @@ class ExplorerPage:
 
     def _delivered(self, request, outcome, error) -> None:
         if self.doc is not None and self.doc.session_context is not None:
-            self.doc.add_next_tick_callback(partial(self._show, request["id"], outcome, error))
+            self.doc.add_next_tick_callback(partial(self._show, request, outcome, error))
         else:
-            self._show(request["id"], outcome, error)
+            self._show(request, outcome, error)
 
-    def _show(self, request_id: int, outcome, error) -> None:
-        state = "idle" if request_id == self.requested else "running"
+    def _show(self, request, outcome, error) -> None:
+        state = "idle" if request["id"] == self.requested else "running"
         with pn.io.hold(self.doc):
             if error is not None:  # the previous curves stay; the message says why
                 self.error.object = f"**This design did not run:** {html.escape(str(error))}"
@@ -174,7 +176,7 @@ class ExplorerPage:
                 self.status.object = self._status_html(state, "the last design failed; the curves are the "
                                                               "last design that ran", failed=True)
                 return
-            self.current = outcome
+            self.current, self.shown_values = outcome, request["values"]
             self.runs += 1
             self.error.visible = False
             for name, trace in outcome.traces.items():
@@ -246,8 +248,14 @@ class ExplorerPage:
 
     def _status_html(self, state: str, text: str, failed: bool = False) -> str:
         seconds = f"{self.current.simulation_time_s:.6f}" if self.current is not None else ""
+        design = html.escape(json.dumps(self.shown_values), quote=True)
+        changed = [f"{name} = {self.current.parameters.quantity_text(name)}" for name in self.shown_values
+                   if self.current is not None and self.current.parameters[name] != self.base[name]]
+        lines = html.escape(text) + (f"<br>changed from {html.escape(self.base.name)}: "
+                                     f"{html.escape(', '.join(changed))}" if changed else "")
         return (f'<div class="alpc-status" data-state="{state}" data-run="{self.runs}" data-failed="{int(failed)}" '
-                f'data-sim-seconds="{seconds}" style="font-size:12px;color:#444">{html.escape(text)}</div>')
+                f'data-sim-seconds="{seconds}" data-design="{design}" style="font-size:12px;color:#444">'
+                f'{lines}</div>')
 
 
 def page(base: ParameterSet, duration: float = DEFAULT_DURATION_S):

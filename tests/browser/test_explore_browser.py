@@ -1,0 +1,110 @@
+"""``alpc explore`` in a real headless Chromium.
+
+Oracles: ``alpc.simulate`` + ``Result.summary()`` for the design the moved slider describes (the
+page's mean torque equals it to the 5 significant digits shown, rel 1e-4); the page's own origin
+(every request the browser makes is to 127.0.0.1 on the server's port); the kernel's socket table
+(the server listens on 127.0.0.1 only).
+"""
+from __future__ import annotations
+
+import socket
+from pathlib import Path
+
+import pytest
+
+from browser_helpers import ROOT, Explorer, drag_slider, status, wait_for_run
+
+SCREENSHOT = ROOT / "docs" / "explore.png"
+
+
+def shown_metric(page, key: str) -> float:
+    return float(page.locator(f"td.alpc-metric[data-key='{key}']").inner_text())
+
+
+def test_moving_the_area_ratio_shows_the_simulated_design(explorer, browser_page):
+    """Open the page, wait for the first curves, pin them, drag the area-ratio slider, wait for the
+    update; the mean torque shown is simulate()'s for that area ratio (rel 1e-4, the 5 digits shown)
+    and differs from the first; no request left 127.0.0.1. Saves docs/explore.png."""
+    from alpc.parameters import load_parameter_set
+    from alpc.simulation import simulate
+
+    page = browser_page
+    page.goto(explorer.url)
+    runs, design = wait_for_run(page, after=0, timeout=60)
+    assert design["converter.area_ratio"] == 8.0
+    first = shown_metric(page, "mean_torque_Nm")
+    assert page.locator(".bk-Canvas, canvas").count() > 0
+    page.locator(".alpc-pin button, button:has-text('pin as baseline')").first.click()
+    page.wait_for_function("() => true")  # one round trip of the event loop
+    drag_slider(page, "alpc-p-converter-area_ratio", dx=50)
+    runs, design = wait_for_run(page, after=runs)
+    ratio = design["converter.area_ratio"]
+    assert ratio > 8.0, design
+    expected = simulate(load_parameter_set("paper").with_values({"converter.area_ratio": ratio}),
+                        duration=30.0).summary()["mean_torque_Nm"]
+    assert shown_metric(page, "mean_torque_Nm") == pytest.approx(expected, rel=1e-4)
+    assert shown_metric(page, "mean_torque_Nm") != pytest.approx(first, rel=1e-3)
+    assert float(page.locator("td.alpc-baseline[data-key='mean_torque_Nm']").inner_text()) == first
+    page.mouse.move(5, 5)  # no hover tool-tips in the picture
+    page.screenshot(path=str(SCREENSHOT), full_page=True)
+    assert SCREENSHOT.stat().st_size > 20_000
+
+    origin = explorer.url.rstrip("/").replace("http://", "")
+    foreign = [u for u in page.requests if not u.startswith((f"http://{origin}", f"ws://{origin}", "blob:", "data:"))]
+    assert not foreign, f"requests off the local server: {foreign}"
+    assert any(u.endswith(".js") or ".js?" in u for u in page.requests), page.requests  # the scripts were seen
+
+
+def _listening(port: int) -> list[str]:
+    """Local addresses in the kernel's table (/proc/net/tcp, tcp6) listening on ``port``."""
+    found = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        path = Path(table)
+        if not path.exists():
+            continue
+        for line in path.read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            address, hexport = local.rsplit(":", 1)
+            if state == "0A" and int(hexport, 16) == port:  # 0A: LISTEN
+                found.append(address)
+    return found
+
+
+def _own_addresses() -> list[str]:
+    """This machine's non-loopback IPv4 addresses (the one a default route would use, and the host name's)."""
+    found = set()
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.connect(("10.254.254.254", 9))  # no packet is sent: this only picks the outgoing address
+            found.add(s.getsockname()[0])
+        except OSError:
+            pass
+    try:
+        found.update(info[4][0] for info in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET))
+    except OSError:
+        pass
+    return sorted(a for a in found if not a.startswith("127.") and a != "0.0.0.0")
+
+
+def test_server_listens_on_loopback_only(explorer):
+    """Oracle: the kernel's socket table: the one listener on the port is 127.0.0.1 (0100007F),
+    none on IPv6 or on all interfaces; connecting on each non-loopback address is refused."""
+    if not Path("/proc/net/tcp").exists():
+        pytest.skip("no /proc/net/tcp on this system: cannot read the socket table")
+    assert _listening(explorer.port) == ["0100007F"]
+    with socket.create_connection(("127.0.0.1", explorer.port), timeout=5):
+        pass
+    for address in _own_addresses():
+        with pytest.raises(OSError, match=r"refused|timed out|unreachable"):
+            socket.create_connection((address, explorer.port), timeout=2).close()
+
+
+def test_other_host_warns_that_the_page_has_no_authentication():
+    """Oracle: the command's rule: any --host but the loopback default prints the warning (checked
+    on 127.0.0.2, still local, so nothing is exposed)."""
+    server = Explorer("--host", "127.0.0.2")
+    try:
+        assert server.url.startswith("http://127.0.0.2:")
+    finally:
+        server.stop()
+    assert "has no authentication" in server.process.stderr.read()
