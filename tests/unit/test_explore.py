@@ -45,14 +45,14 @@ def test_metrics_are_the_summary_of_alpc_simulate(design):
 
 def test_traces_keep_every_peak_of_the_full_signal(design):
     """Oracle: numpy min/max of each full 1 ms display signal; the envelope shows them exactly, in
-    time order, with at most 4000 points per curve."""
+    time order, with at most 2400 points per curve (+2 for the ends)."""
     page, command = design
     for _, _, names in PANELS:
         for name in names:
             full, unit = command.display(name)
             trace = page.traces[name]
             assert trace.unit == unit
-            assert len(trace.t) <= 4002 and np.all(np.diff(trace.t) > 0)
+            assert len(trace.t) <= 2402 and np.all(np.diff(trace.t) > 0)
             assert trace.y.max() == full.max() and trace.y.min() == full.min()
             assert trace.t[0] == 0.0 and trace.t[-1] == command.t[-1]
 

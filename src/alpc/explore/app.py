@@ -13,8 +13,9 @@ import io
 import json
 from functools import partial
 
+import numpy as np
 import panel as pn
-from bokeh.models import ColumnDataSource, Range1d
+from bokeh.models import ColumnDataSource, Legend, LegendItem, Range1d
 from bokeh.plotting import figure
 
 from alpc.explore.core import (DEFAULT_DURATION_S, MAX_DURATION_S, METRIC_ROWS, PANELS, PAPER_PARAMETERS,
@@ -97,8 +98,7 @@ class ExplorerPage:
         common = dict(css_classes=[css_name(name)], sizing_mode="stretch_width")
         if spec.kind == "float":
             r = slider_range(self.base, name)
-            label = f"{name} [{r.unit or '-'}]  (allowed {r.allowed})"
-            widget = pn.widgets.FloatSlider(label=label, start=r.start, end=r.end, step=r.step, value=r.value, **common)
+            widget = pn.widgets.FloatSlider(label=f"{name} [{r.unit or '-'}]", start=r.start, end=r.end, step=r.step, value=r.value, **common)
         elif spec.kind == "bool":
             widget = pn.widgets.Select(label=name, options=["true", "false"], value="true" if value else "false", **common)
         elif spec.kind == "choice":
@@ -108,7 +108,10 @@ class ExplorerPage:
             widget = pn.widgets.TextInput(label=f"{name} [{spec.display_unit}] (a number or auto)", value=shown, **common)
         widget.param.watch(self._changed, "value")
         self.widgets[name] = widget
-        self.parameter_box.append(widget)
+        note = pn.pane.HTML(f'<span style="font-size:11px;color:#666">{html.escape(spec.description)}; allowed '
+                            f'{html.escape(spec.range_text())}</span>', margin=(-8, 10, 4, 10),
+                            sizing_mode="stretch_width")
+        self.parameter_box.extend([widget, note])
         if run:
             self.request()
         return widget
@@ -179,8 +182,8 @@ class ExplorerPage:
             self.current, self.shown_values = outcome, request["values"]
             self.runs += 1
             self.error.visible = False
-            for name, trace in outcome.traces.items():
-                self.sources[name].data = {"t": trace.t, "y": trace.y}
+            for name, trace in outcome.traces.items():  # float32 halves the bytes sent; ample for a screen
+                self.sources[name].data = {"t": trace.t.astype(np.float32), "y": trace.y.astype(np.float32)}
             self.figures[0].x_range.end = float(outcome.scenario.duration)
             self.table.object = self._table_html()
             self.status.object = self._status_html(
@@ -194,7 +197,7 @@ class ExplorerPage:
         self.baseline = self.current
         with pn.io.hold(self.doc):
             for name, trace in self.baseline.traces.items():
-                self.baseline_sources[name].data = {"t": trace.t, "y": trace.y}
+                self.baseline_sources[name].data = {"t": trace.t.astype(np.float32), "y": trace.y.astype(np.float32)}
             self.table.object = self._table_html()
 
     def _parameters_file(self):
@@ -208,19 +211,23 @@ class ExplorerPage:
         x_range = Range1d(0.0, float(self.start_duration))
         figures, sources, baseline = [], {}, {}
         for key, title, names in PANELS:
-            fig = figure(height=190, sizing_mode="stretch_width", x_range=x_range, y_axis_label=title,
+            fig = figure(height=200, sizing_mode="stretch_width", x_range=x_range, y_axis_label=title,
                          x_axis_label="time [s]" if key == PANELS[-1][0] else None,
-                         tools="pan,box_zoom,wheel_zoom,reset,save", name=f"alpc-figure-{key}")
+                         tools="pan,box_zoom,wheel_zoom,reset,save", name=f"alpc-figure-{key}",
+                         min_border_left=70)
+            items, dashed = [], []
             for i, name in enumerate(names):
                 baseline[name] = ColumnDataSource({"t": [], "y": []})
-                fig.line("t", "y", source=baseline[name], color=BASELINE_COLOR, line_dash="dashed",
-                         line_width=1, legend_label=f"{name} (baseline)" if len(names) > 1 else "baseline")
+                dashed.append(fig.line("t", "y", source=baseline[name], color=BASELINE_COLOR, line_dash="dashed",
+                                       line_width=1))
                 sources[name] = ColumnDataSource({"t": [], "y": []})
-                fig.line("t", "y", source=sources[name], color=COLORS[i % len(COLORS)], line_width=1.3,
-                         legend_label=name)
-            fig.legend.location = "top_right"
-            fig.legend.label_text_font_size = "8pt"
-            fig.legend.click_policy = "hide"
+                solid = fig.line("t", "y", source=sources[name], color=COLORS[i % len(COLORS)], line_width=1.3)
+                items.append(LegendItem(label=name, renderers=[solid]))
+            items.append(LegendItem(label="baseline (dashed)", renderers=dashed))
+            # above the plot, so every frame has the same width and the time axes line up
+            fig.add_layout(Legend(items=items, orientation="horizontal", label_text_font_size="8pt",
+                                  click_policy="hide", padding=2, margin=0, label_height=10, glyph_height=10,
+                                  border_line_alpha=0), "above")
             figures.append(fig)
         return figures, sources, baseline
 
@@ -229,7 +236,8 @@ class ExplorerPage:
         for key, label, unit, _ in METRIC_ROWS:
             now = self.current.metric(key) if self.current else None
             base = self.baseline.metric(key) if self.baseline else None
-            change = "" if now is None or base is None or base == 0 else f"{(now - base) / abs(base):+.1%}"
+            change = ("" if now is None or base is None or base == 0 or key == "metric_cycles"
+                      else f"{(now - base) / abs(base):+.1%}")
             rows.append(f'<tr><td>{html.escape(label)}</td><td class="alpc-metric" data-key="{key}" '
                         f'style="text-align:right">{_format(now)}</td><td>{html.escape(unit)}</td>'
                         f'<td class="alpc-baseline" data-key="{key}" style="text-align:right;color:#666">'

@@ -59,8 +59,9 @@ METRIC_ROWS = (("mean_torque_Nm", "mean torque", "N m", 1.0),
                ("efficiency_shaft_over_air_exergy", "efficiency (load work / air exergy)", "%", 100.0),
                ("metric_cycles", "cycles averaged", "-", 1.0))
 
-#: Points per trace sent to the browser (min/max envelope of the 1 ms samples).
-SCREEN_POINTS = 4000
+#: Points per trace sent to the browser: the min/max envelope of the 1 ms samples, two points per
+#: pixel column of a full-HD-wide plot.
+SCREEN_POINTS = 2400
 
 
 @dataclass(frozen=True)
