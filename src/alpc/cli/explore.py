@@ -31,17 +31,27 @@ def _cmd_explore(args) -> int:
     scenario = explorer_scenario(duration)
     explore(pset, scenario)  # fails here, before serving, if the design cannot run; and loads the compiled model
 
-    import panel as pn
+    try:
+        import panel as pn
+    except ImportError:
+        from alpc.errors import AlpcError
+
+        raise AlpcError("alpc explore needs panel and bokeh, which are not installed; "
+                        "install them with pip install 'alpc[explore]'") from None
 
     from alpc.explore.app import page
 
     if args.host not in LOOPBACK:
         print(f"alpc: warning: listening on {args.host}: anyone who can reach this address can use the page; "
               f"it has no authentication", file=sys.stderr)
-    server = pn.serve(lambda: page(pset, scenario.duration), port=args.port, address=args.host,
-                      websocket_origin=[f"{args.host}:{args.port}", f"localhost:{args.port}",
-                                        f"127.0.0.1:{args.port}"],
-                      show=False, start=False, title="alpc explore", verbose=False)
+    try:  # the page factory takes nothing from the request: no paths, commands or code
+        server = pn.serve(lambda: page(pset, scenario.duration), port=args.port, address=args.host,
+                          websocket_origin=[f"{args.host}:{args.port}", f"localhost:{args.port}",
+                                            f"127.0.0.1:{args.port}"],
+                          show=False, start=False, title="alpc explore", verbose=False)
+    except OSError as exc:
+        raise ScenarioError(f"--port {args.port}: cannot listen on {args.host}:{args.port} "
+                            f"({exc.strerror or exc}); choose another --port") from None
     shown = f"[{args.host}]" if ":" in args.host else args.host
     url = f"http://{shown}:{server.port}/"
     interrupted = []
