@@ -108,3 +108,41 @@ def test_other_host_warns_that_the_page_has_no_authentication():
     finally:
         server.stop()
     assert "has no authentication" in server.process.stderr.read()
+
+
+def test_downloads_and_a_failing_design(explorer, browser_page, tmp_path):
+    """The downloaded TOML, read by ``alpc simulate --params``' reader, simulates to the mean torque
+    the page shows (rel 1e-4); the CSV has the header of Result.to_dataframe. A parameter added by
+    name through the picker and moved to a design the parameter set refuses (Coulomb friction above
+    static friction) shows that message, and the curves on screen stay those of the last run."""
+    from alpc.parameters import load_parameter_set
+    from alpc.simulation import simulate
+
+    page = browser_page
+    page.goto(explorer.url)
+    runs, _ = wait_for_run(page, after=0, timeout=60)
+    shown = shown_metric(page, "mean_torque_Nm")
+    with page.expect_download() as download:
+        page.locator(".alpc-download-parameters").get_by_text("download parameters").click()
+    toml_path = tmp_path / "explored.toml"
+    download.value.save_as(toml_path)
+    result = simulate(load_parameter_set(toml_path), duration=30.0)
+    assert result.summary()["mean_torque_Nm"] == pytest.approx(shown, rel=1e-4)
+    with page.expect_download() as download:
+        page.locator(".alpc-download-data").get_by_text("download data").click()
+    csv_path = tmp_path / "timeseries.csv"
+    download.value.save_as(csv_path)
+    header = csv_path.read_text().splitlines()[0].replace('"', "").split(",")
+    assert header == list(result.to_dataframe().columns)
+
+    picker = page.locator(".alpc-picker input")
+    picker.click()
+    picker.press_sequentially("friction.coul", delay=20)  # typed, as the picker's suggestions need
+    page.locator(".alpc-picker .bk-menu").get_by_text("friction.coulomb", exact=True).click()
+    page.locator(".alpc-p-friction-coulomb .noUi-handle").wait_for(timeout=10_000)
+    runs, _ = wait_for_run(page, after=runs - 1)  # adding it reruns the same design
+    drag_slider(page, "alpc-p-friction-coulomb", dx=400)  # to the slider's end, 4x the set's value
+    alert = page.locator(".alpc-error")
+    alert.get_by_text("must not exceed friction.static").wait_for(timeout=30_000)
+    assert status(page)[0] == runs  # no new curves: the last good run stays on screen
+    assert shown_metric(page, "mean_torque_Nm") == shown
