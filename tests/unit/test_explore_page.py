@@ -57,3 +57,21 @@ def test_failing_design_shows_the_message_and_keeps_the_curves(page):
     assert page.runner.wait(60)
     assert not page.error.visible
     assert page.widgets["converter.stroke"].value == 900.0 and page.widgets["supply.pressure"].value == 0.6
+
+
+def test_solver_failure_shows_the_solver_message(page, monkeypatch):
+    """Oracle: the SolverError's own text appears on the page, and the curves stay (exact). The
+    failure is injected (no design of the sliders' ranges makes CVODE fail)."""
+    from alpc.errors import SolverError
+
+    message = "CVODE stopped at t = 3.2 s in valve mode +1 (too much work); try a smaller --output-step"
+
+    def failing(*args, **kwargs):
+        raise SolverError(message)
+
+    monkeypatch.setattr("alpc.explore.app.explore", failing)
+    torque = page.sources["output_torque"].data["y"].copy()
+    page.widgets["converter.area_ratio"].value = 9.0
+    assert page.runner.wait(60)
+    assert page.error.visible and message in page.error.object
+    assert (page.sources["output_torque"].data["y"] == torque).all()

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import signal
+import socket
 import sys
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
@@ -24,8 +25,8 @@ def _cmd_explore(args) -> int:
     from alpc.explore.core import explore, explorer_scenario
     from alpc.parameters import load_parameter_set
 
-    if not 0 <= args.port <= 65535:
-        raise ScenarioError(f"--port {args.port} must be between 0 and 65535")
+    if not 1 <= args.port <= 65535:
+        raise ScenarioError(f"--port {args.port} must be between 1 and 65535")
     pset = load_parameter_set(args.params)
     duration = time_value(args.duration, "--duration")
     scenario = explorer_scenario(duration)
@@ -44,10 +45,18 @@ def _cmd_explore(args) -> int:
     if args.host not in LOOPBACK:
         print(f"alpc: warning: listening on {args.host}: anyone who can reach this address can use the page; "
               f"it has no authentication", file=sys.stderr)
+    # The page's websocket accepts only pages loaded from these hosts, so another web site open in
+    # the same browser cannot drive the explorer (Bokeh's origin check).
+    origins = {args.host, "localhost", "127.0.0.1"}
+    if args.host in ("0.0.0.0", "::"):  # all interfaces: the names and addresses of this machine
+        origins |= {socket.gethostname(), socket.getfqdn()}
+        try:
+            origins |= {info[4][0] for info in socket.getaddrinfo(socket.gethostname(), None)}
+        except OSError:
+            pass
     try:  # the page factory takes nothing from the request: no paths, commands or code
         server = pn.serve(lambda: page(pset, scenario.duration), port=args.port, address=args.host,
-                          websocket_origin=[f"{args.host}:{args.port}", f"localhost:{args.port}",
-                                            f"127.0.0.1:{args.port}"],
+                          websocket_origin=sorted(f"{h}:{args.port}" for h in origins),
                           show=False, start=False, title="alpc explore", verbose=False)
     except OSError as exc:
         raise ScenarioError(f"--port {args.port}: cannot listen on {args.host}:{args.port} "

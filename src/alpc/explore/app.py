@@ -11,6 +11,8 @@ from __future__ import annotations
 import html
 import io
 import json
+import sys
+import traceback
 from functools import partial
 
 import numpy as np
@@ -20,6 +22,7 @@ from bokeh.plotting import figure
 
 from alpc.explore.core import (DEFAULT_DURATION_S, MAX_DURATION_S, METRIC_ROWS, PANELS, PAPER_PARAMETERS,
                                apply_changes, explore, explorer_scenario, slider_range)
+from alpc.errors import AlpcError
 from alpc.explore.runner import LatestOnly
 from alpc.parameters import SPECS, SPECS_BY_NAME, ParameterSet
 
@@ -165,6 +168,8 @@ class ExplorerPage:
         return explore(pset, explorer_scenario(request["duration"]))
 
     def _delivered(self, request, outcome, error) -> None:
+        if error is not None and not isinstance(error, AlpcError):  # a bug, not a design: keep its traceback
+            traceback.print_exception(type(error), error, error.__traceback__, file=sys.stderr)
         if self.doc is not None and self.doc.session_context is not None:
             self.doc.add_next_tick_callback(partial(self._show, request, outcome, error))
         else:
