@@ -11,11 +11,14 @@ from alpc.cli import main
 
 
 def test_bad_input_exits_2_before_serving(capsys):
-    """Unknown set, a duration over the cap, a port out of range: exit 2 with one line each."""
+    """Unknown set, a duration over the cap, a --set without unit, a port out of range: exit 2 with
+    one line each."""
     assert main(["explore", "--no-browser", "--params", "no-such-set"]) == 2
     assert "'no-such-set' is neither a built-in parameter set" in capsys.readouterr().err
     assert main(["explore", "--no-browser", "--duration", "200s"]) == 2
     assert "scenario duration = 200.0 s must be at most 120 s in the explorer" in capsys.readouterr().err
+    assert main(["explore", "--no-browser", "--set", "converter.stroke=2"]) == 2
+    assert "converter.stroke = '2' has no unit" in capsys.readouterr().err
     assert main(["explore", "--no-browser", "--port", "70000"]) == 2
     assert "--port 70000 must be between 1 and 65535" in capsys.readouterr().err
 

@@ -5,12 +5,14 @@ import signal
 import socket
 import sys
 
+from alpc.cli.options import add_parameter_options
+
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 
 def register(sub) -> None:
     exp = sub.add_parser("explore", help="explore a design live in the browser: sliders, curves, metrics")
-    exp.add_argument("--params", default="paper", help="built-in set name or TOML file to start from (default: paper)")
+    add_parameter_options(exp)  # --params SET|FILE and --set NAME=VALUE: the design the page starts from
     exp.add_argument("--port", type=int, default=5006, help="TCP port (default 5006)")
     exp.add_argument("--host", default="127.0.0.1",
                      help="address to listen on (default 127.0.0.1: this machine only; the page has no authentication)")
@@ -20,14 +22,13 @@ def register(sub) -> None:
 
 
 def _cmd_explore(args) -> int:
-    from alpc.cli.options import time_value
+    from alpc.cli.options import load_parameters, time_value
     from alpc.errors import ScenarioError
     from alpc.explore.core import explore, explorer_scenario
-    from alpc.parameters import load_parameter_set
 
     if not 1 <= args.port <= 65535:
         raise ScenarioError(f"--port {args.port} must be between 1 and 65535")
-    pset = load_parameter_set(args.params)
+    pset = load_parameters(args)
     duration = time_value(args.duration, "--duration")
     scenario = explorer_scenario(duration)
     explore(pset, scenario)  # fails here, before serving, if the design cannot run; and loads the compiled model
