@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from browser_helpers import ROOT, Explorer, drag_slider, status, wait_for_run
+from browser_helpers import ROOT, drag_slider, status, wait_for_run
 
 SCREENSHOT = ROOT / "docs" / "explore.png"
 
@@ -97,17 +97,6 @@ def test_server_listens_on_loopback_only(explorer):
     for address in _own_addresses():
         with pytest.raises(OSError, match=r"refused|timed out|unreachable"):
             socket.create_connection((address, explorer.port), timeout=2).close()
-
-
-def test_other_host_warns_that_the_page_has_no_authentication():
-    """Oracle: the command's rule: any --host but the loopback default prints the warning (checked
-    on 127.0.0.2, still local, so nothing is exposed)."""
-    server = Explorer("--host", "127.0.0.2")
-    try:
-        assert server.url.startswith("http://127.0.0.2:")
-    finally:
-        server.stop()
-    assert "has no authentication" in server.process.stderr.read()
 
 
 def test_downloads_and_a_failing_design(explorer, browser_page, tmp_path):

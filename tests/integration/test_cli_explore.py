@@ -1,7 +1,8 @@
-"""``alpc explore`` refuses bad input before it serves anything (no browser needed).
+"""``alpc explore`` refuses bad input before it serves anything, and warns about other hosts
+(no browser needed).
 
-Oracle: the CLI's contract (exit 2, one line naming the value and what was expected) and the
-explorer's duration cap of 120 s.
+Oracle: the CLI's contract (exit 2, one line naming the value and what was expected), the
+explorer's duration cap of 120 s, and its rule that only the loopback default goes unwarned.
 """
 from __future__ import annotations
 
@@ -32,3 +33,22 @@ def test_port_in_use_exits_2(capsys):
         assert main(["explore", "--no-browser", "--port", str(port), "--duration", "10s"]) == 2
     err = capsys.readouterr().err
     assert f"--port {port}: cannot listen on 127.0.0.1:{port}" in err and "Traceback" not in err
+
+
+def test_other_host_warns_that_the_page_has_no_authentication(capsys):
+    """Oracle: the command's rule: any --host but the loopback default prints the warning before it
+    serves. Checked on 127.0.0.2 (still this machine) with the port held, so nothing is served."""
+    with socket.socket() as holder:
+        holder.bind(("127.0.0.2", 0))
+        holder.listen()
+        port = holder.getsockname()[1]
+        assert main(["explore", "--no-browser", "--host", "127.0.0.2", "--port", str(port), "--duration", "5s"]) == 2
+    err = capsys.readouterr().err
+    assert "listening on 127.0.0.2" in err and "it has no authentication" in err
+    with socket.socket() as holder:  # the default host, up to the same point (serving): no warning
+        holder.bind(("127.0.0.1", 0))
+        holder.listen()
+        port = holder.getsockname()[1]
+        assert main(["explore", "--no-browser", "--port", str(port), "--duration", "5s"]) == 2
+    err = capsys.readouterr().err
+    assert "cannot listen on 127.0.0.1" in err and "no authentication" not in err
