@@ -58,3 +58,10 @@ def browser_page(chromium, tmp_path):
     context.close()
 
 
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Say it at the end of every run, not only with ``-rs``: the browser tests did not run."""
+    if chromium_path() is None:
+        terminalreporter.write_line("tests/browser: the browser tests were SKIPPED: Chromium is not installed "
+                                    "(apt-get install chromium chromium-driver)", yellow=True, bold=True)
