@@ -40,7 +40,8 @@ def test_metrics_are_the_summary_of_alpc_simulate(design):
     expected = command.summary()
     for key, _, _, factor in METRIC_ROWS:
         assert page.metric(key) == pytest.approx(expected[key] * factor, rel=1e-12), key
-    assert page.metric("mean_torque_Nm") != pytest.approx(simulate("paper", duration=30.0).summary()["mean_torque_Nm"], rel=1e-3)
+    paper_torque = simulate("paper", duration=30.0).summary()["mean_torque_Nm"]
+    assert page.metric("mean_torque_Nm") != pytest.approx(paper_torque, rel=1e-3)  # the change did reach the run
 
 
 def test_traces_keep_every_peak_of_the_full_signal(design):

@@ -101,14 +101,17 @@ class ExplorerPage:
         common = dict(css_classes=[css_name(name)], sizing_mode="stretch_width")
         if spec.kind == "float":
             r = slider_range(self.base, name)
-            widget = pn.widgets.FloatSlider(label=f"{name} [{r.unit or '-'}]", start=r.start, end=r.end, step=r.step, value=r.value, **common)
+            widget = pn.widgets.FloatSlider(label=f"{name} [{r.unit or '-'}]", start=r.start, end=r.end,
+                                            step=r.step, value=r.value, **common)
         elif spec.kind == "bool":
-            widget = pn.widgets.Select(label=name, options=["true", "false"], value="true" if value else "false", **common)
+            widget = pn.widgets.Select(label=name, options=["true", "false"], value="true" if value else "false",
+                                       **common)
         elif spec.kind == "choice":
             widget = pn.widgets.Select(label=name, options=list(spec.choices), value=value, **common)
         else:  # float_or_auto: "auto" or a number in the display unit
             shown = self.base.quantity_text(name).split(" ")[0]
-            widget = pn.widgets.TextInput(label=f"{name} [{spec.display_unit}] (a number or auto)", value=shown, **common)
+            widget = pn.widgets.TextInput(label=f"{name} [{spec.display_unit}] (a number or auto)", value=shown,
+                                          **common)
         widget.param.watch(self._changed, "value")
         self.widgets[name] = widget
         note = pn.pane.HTML(f'<span style="font-size:11px;color:#666">{html.escape(spec.description)}; allowed '
