@@ -110,6 +110,8 @@ def test_duration_is_capped():
         explore(load_parameter_set("paper"), Scenario(duration=200.0))
     with pytest.raises(ScenarioError, match=r"must be at most 120 s"):
         explorer_scenario(float("nan"))
+    with pytest.raises(ScenarioError, match=r"scenario duration = 0.0 must be > 0 s"):  # Scenario's own check
+        explorer_scenario(0.0)
 
 
 def test_every_slider_stays_in_the_allowed_range(paper):

@@ -23,7 +23,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from alpc.errors import ParameterError, ScenarioError
-from alpc.parameters import SPECS_BY_NAME, ParameterSet
+from alpc.parameters import SPECS_BY_NAME, ParameterSet, load_parameter_set
 from alpc.simulation import Scenario, simulate
 
 #: The paper's four design parameters, the explorer's default sliders.
@@ -211,9 +211,12 @@ def envelope(t: np.ndarray, y: np.ndarray, points: int = SCREEN_POINTS) -> tuple
     return t[index], y[index]
 
 
-def explore(parameters: ParameterSet, scenario: Scenario | None = None) -> Exploration:
-    """Simulate ``parameters`` over ``scenario`` (default :func:`explorer_scenario`) and return what
-    the page shows. Raises ParameterError/ScenarioError for bad input, SolverError if the run fails."""
+def explore(parameters: ParameterSet | str = "paper", scenario: Scenario | None = None) -> Exploration:
+    """Simulate ``parameters`` (a set, or the name/path of one) over ``scenario`` (default
+    :func:`explorer_scenario`) and return what the page shows. Raises ParameterError/ScenarioError
+    for bad input, SolverError if the run fails."""
+    if not isinstance(parameters, ParameterSet):
+        parameters = load_parameter_set(parameters)
     scenario = scenario or explorer_scenario()
     if scenario.duration > MAX_DURATION_S:
         explorer_scenario(scenario.duration)  # the explorer's own cap, with its message
