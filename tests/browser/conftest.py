@@ -2,25 +2,34 @@
 Chromium (Debian's ``/usr/bin/chromium``) driven by Playwright.
 
 Where Chromium or Playwright is missing the tests skip with the reason (never pass silently);
-``.ci/run`` installs Chromium so CI runs them.
+``.ci/run`` installs Chromium and sets ``ALPC_REQUIRE_BROWSER=1``, which turns a skip into a
+failure, so CI cannot pass without having run them.
 """
 from __future__ import annotations
+
+import os
 
 import pytest
 
 from browser_helpers import CHROMIUM_ARGS, Explorer, chromium_path
 
 
+def _skip(reason: str):
+    if os.environ.get("ALPC_REQUIRE_BROWSER") == "1":
+        pytest.fail(f"ALPC_REQUIRE_BROWSER=1 but {reason}", pytrace=False)
+    pytest.skip(reason)
+
+
 @pytest.fixture(scope="session")
 def chromium():
     path = chromium_path()
     if path is None:
-        pytest.skip("Chromium is not installed (apt-get install chromium chromium-driver); the browser tests "
+        _skip("Chromium is not installed (apt-get install chromium chromium-driver); the browser tests "
                     "need it")
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
-        pytest.skip("playwright is not installed (pip install '.[test]')")
+        _skip("playwright is not installed (pip install '.[test]')")
     with sync_playwright() as playwright:
         yield playwright, path
 
