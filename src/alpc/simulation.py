@@ -11,9 +11,10 @@ from numba import njit
 from alpc.version import __version__
 from alpc.errors import ScenarioError
 from alpc.model import layout as L
-from alpc.model.derived import initial_state, pack
+from alpc.model.derived import initial_state, input_states, pack
 from alpc.model.system import evaluate
 from alpc.parameters import ParameterSet, load_parameter_set
+from alpc.parameters.schedule import normalise_schedule
 from alpc.results import Result
 from alpc.solver import integrate
 
@@ -22,15 +23,21 @@ from alpc.solver import integrate
 class Scenario:
     """What is run. ``duration`` [s]; ``output_step`` [s] between stored samples (1 ms resolves
     the valve reversals; metrics need >= 1 kHz, MODEL.md 4); ``rtol`` and ``atol`` (relative to
-    each state's scale, layout.STATES) are the integrator tolerances."""
+    each state's scale, layout.STATES) are the integrator tolerances. ``inputs``: an input
+    schedule, ``(time [s], {"supply_pressure": Pa gauge, "load_torque": N m})`` rows whose values
+    hold from their time on (:mod:`alpc.parameters.schedule`; ``alpc simulate --input FILE.csv``);
+    the sample at a change's time still shows the values before it."""
 
     duration: float = 30.0
     output_step: float = 1e-3
     rtol: float = 1e-6
     atol: float = 1e-6
     max_steps: int = 200_000
+    inputs: tuple = ()
 
     def __post_init__(self):
+        object.__setattr__(self, "inputs", normalise_schedule(self.inputs))
+
         def bad(name, value, expected):
             raise ScenarioError(f"scenario {name} = {value!r} must be {expected}")
 
@@ -48,6 +55,9 @@ class Scenario:
             bad("rtol", self.rtol, "between 1e-12 and 1e-2")
         if not 1e-14 <= self.atol <= 1e-2:
             bad("atol", self.atol, "between 1e-14 and 1e-2")
+        if self.inputs and self.inputs[-1][0] >= self.duration:
+            raise ScenarioError(f"scenario inputs: the change at t = {self.inputs[-1][0]:g} s must be earlier "
+                                f"than the duration ({self.duration:g} s)")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -83,10 +93,22 @@ def simulate(parameters: ParameterSet | str = "paper", scenario: Scenario | None
         raise ScenarioError("give either a Scenario or its fields as keywords, not both")
     n_out = int(round(scenario.duration / scenario.output_step)) + 1
     t = np.linspace(0.0, scenario.duration, n_out)
+    changes, current = [], pset
+    for t_change, values in scenario.inputs:  # each row: a set with the new inputs, validated
+        current = current.with_values(dict(values), origin=f"scenario inputs at t = {t_change:g} s")
+        if t_change == 0.0:
+            pset = current  # the values at the start are the run's parameters
+        else:
+            changes.append((t_change, pack(current), input_states(current)))
     P = pack(pset)
     y0 = initial_state(pset)
-    raw = integrate(P, y0, t, rtol=scenario.rtol, atol_scale=scenario.atol, max_steps=scenario.max_steps)
-    sig = _signals_on_samples(t, raw.y, P, raw.direction, raw.previous_direction, raw.switch_time)
+    raw = integrate(P, y0, t, rtol=scenario.rtol, atol_scale=scenario.atol, max_steps=scenario.max_steps,
+                    changes=changes)
+    sig = np.empty((n_out, L.N_SIGNALS))
+    segments = [0] + [int(np.searchsorted(t, tc, side="right")) for tc, _, _ in changes] + [n_out]
+    for P_k, a, b in zip([P] + [c[1] for c in changes], segments[:-1], segments[1:]):
+        sig[a:b] = _signals_on_samples(t[a:b], raw.y[a:b], P_k, raw.direction[a:b], raw.previous_direction[a:b],
+                                       raw.switch_time[a:b])
 
     signals, units, descriptions = {}, {}, {}
     for i, slot in enumerate(L.STATES):

@@ -11,6 +11,8 @@ def register(sub) -> None:
     sim.add_argument("--output-step", default="1ms", help="time between stored samples (default 1ms)")
     sim.add_argument("--rtol", default="1e-6", help="relative tolerance (default 1e-6)")
     sim.add_argument("--atol", default="1e-6", help="absolute tolerance relative to each state's scale")
+    sim.add_argument("--input", metavar="FILE.csv", help="input schedule: step changes of supply_pressure and "
+                     "load_torque, columns 'time [s], supply_pressure [MPa], load_torque [N*m]'")
     sim.add_argument("--out", default="alpc-out", help="output folder (default alpc-out)")
     sim.add_argument("--no-plot", action="store_true", help="skip overview.png")
     sim.set_defaults(func=_cmd_simulate)
@@ -18,12 +20,14 @@ def register(sub) -> None:
 
 def _cmd_simulate(args) -> int:
     from alpc.io.outputs import staged_output, write_result
+    from alpc.parameters.schedule import read_input_schedule
     from alpc.simulation import Scenario, simulate
 
     pset = load_parameters(args)
     scenario = Scenario(duration=time_value(args.duration, "--duration"),
                         output_step=time_value(args.output_step, "--output-step"),
-                        rtol=number(args.rtol, "--rtol"), atol=number(args.atol, "--atol"))
+                        rtol=number(args.rtol, "--rtol"), atol=number(args.atol, "--atol"),
+                        inputs=read_input_schedule(args.input) if args.input else ())
     result = simulate(pset, scenario)
     with staged_output(args.out) as stage:
         write_result(result, stage, plot=not args.no_plot)

@@ -103,3 +103,11 @@ def initial_state(pset) -> np.ndarray:
     y[layout.T1] = y[layout.T2] = pset["ambient.temperature"]
     y[layout.PS] = pset["ambient.pressure"] + pset["supply.pressure"]  # the line is charged at the start
     return y
+
+
+def input_states(pset) -> dict[int, float]:
+    """States an input change sets at once (``{state index: value}``): with the ideal regulator
+    the supply line is the set-point itself, so a new supply pressure holds there at once."""
+    if pset["supply.regulator"] == "ideal":
+        return {layout.PS: pset["ambient.pressure"] + pset["supply.pressure"]}
+    return {}

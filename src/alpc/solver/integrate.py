@@ -57,7 +57,7 @@ def _modes_text(P) -> str:
 class _Cvode:
     """One CVODE instance over a given buffer; frees its C memory on close."""
 
-    def __init__(self, y0, buffer, rtol, atol, max_steps, first_step):
+    def __init__(self, y0, buffer, rtol, atol, max_steps, first_step, t0=0.0):
         from alpc.solver import callbacks as _callbacks
         from alpc.solver import sundials as _sundials
 
@@ -83,7 +83,7 @@ class _Cvode:
         self.first_step = first_step
         cv, mem = self.cv, self.mem
         checks = [
-            cv.CVodeInit(mem, _callbacks.rhs.address, 0.0, self.y),
+            cv.CVodeInit(mem, _callbacks.rhs.address, t0, self.y),
             cv.CVodeSVtolerances(mem, rtol, self.atol),
             cv.CVodeSetLinearSolver(mem, self.LS, self.A),
             cv.CVodeSetUserData(mem, buffer.ctypes.data),
@@ -99,12 +99,18 @@ class _Cvode:
             raise SolverError(f"CVODE set-up failed (flags {checks})")
         self.totals = dict.fromkeys(_STAT_NAMES, 0)
 
-    def collect_statistics(self):
-        """Add CVODE's counters to the running totals (CVodeReInit resets them)."""
-        value = ctypes.c_long()
+    def counters(self) -> dict:
+        """CVODE's counters since the last (re)start."""
+        value, found = ctypes.c_long(), dict.fromkeys(_STAT_NAMES, 0)
         for key, fn in _STAT_NAMES.items():
             if getattr(self.cv, fn)(self.mem, ctypes.byref(value)) == 0:
-                self.totals[key] += value.value
+                found[key] = value.value
+        return found
+
+    def collect_statistics(self):
+        """Add CVODE's counters to the running totals (CVodeReInit resets them)."""
+        for key, value in self.counters().items():
+            self.totals[key] += value
 
     def restart(self, t):
         self.collect_statistics()
@@ -130,21 +136,137 @@ class _Cvode:
             self.ctx = None
 
 
+class Integrator:
+    """One CVODE integration kept alive between calls, with the valve's mode/event loop.
+
+    ``advance(t_out, ...)`` integrates to each time of ``t_out`` in turn (increasing, after the
+    current time), storing the states and valve modes there; :func:`integrate` calls it once
+    for a whole run and the FMU (:mod:`alpc.fmu`) once per communication step, so both follow
+    the same internal steps. ``change_parameters(packed, t)`` replaces the packed parameters
+    (an input step: supply pressure, load torque) at the current time ``t`` and restarts CVODE
+    there, as a valve reversal does. ``close()`` frees the C memory (also on garbage collection).
+    """
+
+    def __init__(self, packed_parameters: np.ndarray, y0: np.ndarray, t0: float = 0.0, rtol: float = 1e-6,
+                 atol_scale: float = 1e-6, max_steps: int = 200_000, first_step: float = 1e-7):
+        from alpc.solver.callbacks import N_BUFFER
+
+        self.buffer = np.zeros(N_BUFFER)
+        self.buffer[:L.N_PARAMS] = packed_parameters
+        self.P = self.buffer[:L.N_PARAMS]
+        atol = np.array([atol_scale * s.scale for s in L.STATES + L.QUADRATURES])
+        self.started = _time.perf_counter()
+        self.solver = _Cvode(np.asarray(y0, float), self.buffer, rtol, atol, max_steps, first_step, t0)
+        self.t = float(t0)
+        self.trigger_times: list = []
+        self.reversal_times: list = []
+        self.reversal_quadratures: list = []
+        self._t_return = np.zeros(1)
+        self._one = (np.empty((1, L.N_STATES)), np.empty(1), np.empty(1), np.empty(1))
+
+    @property
+    def y(self) -> np.ndarray:
+        """The current states (a view of CVODE's vector; copy before keeping) [SI]."""
+        return self.solver.y_view
+
+    @property
+    def quadratures(self) -> np.ndarray:
+        """The running integrals at the current time (a view) [SI]."""
+        return self.solver.q_view
+
+    def advance(self, t_out, Y, direction, previous, switched) -> None:
+        """Integrate to every time of ``t_out``, writing states and valve modes into row k of
+        ``Y``, ``direction``, ``previous`` and ``switched``; raises SolverError on failure."""
+        from alpc.solver.callbacks import advance
+
+        solver, P, n_out, k = self.solver, self.P, len(t_out), 0
+        while k < n_out:
+            flag, k = advance(solver.mem.value, solver.y, self._t_return, t_out, k, Y, direction, previous,
+                              switched, P)
+            t_now = float(self._t_return[0])
+            self.t = t_now
+            if flag == 0:
+                break
+            if flag == 2:  # end-of-stroke trigger: the reversal follows after the dead time
+                self.trigger_times.append(t_now)
+                P[L.K_MODE_PENDING] = 1.0
+                if P[L.K_T_D] <= 0.0:
+                    self._reverse(t_now)
+                else:
+                    solver.cv.CVodeSetStopTime(solver.mem, t_now + P[L.K_T_D])
+            elif flag == 1:  # stop time reached: the valve reverses now
+                self._reverse(t_now)
+            else:
+                raise SolverError(
+                    f"solver failed at t = {t_now:.6g} s with {_modes_text(P)}: "
+                    f"{FLAG_TEXT.get(flag, f'CVODE flag {flag}')}; {ADVICE}")
+        if n_out:
+            self.t = float(t_out[-1])
+        if not np.all(np.isfinite(self.solver.y_view)):
+            raise SolverError(f"solver returned non-finite states at t = {self.t:.6g} s with {_modes_text(P)}; "
+                              f"{ADVICE}")
+
+    def advance_to(self, t: float) -> np.ndarray:
+        """Integrate to time ``t`` [s] (one output time); returns the states there (a view)."""
+        Y, direction, previous, switched = self._one
+        self.advance(np.array([float(t)]), Y, direction, previous, switched)
+        return self.solver.y_view
+
+    def change_parameters(self, packed_parameters: np.ndarray, states: dict | None = None) -> None:
+        """Replace the packed parameters (the valve mode slots are kept) and optionally some
+        states (``{index: value}``) at the current time, and restart CVODE there: the
+        right-hand side jumps, like at a valve reversal. A reversal already pending keeps its
+        time."""
+        modes = [L.K_MODE_DIRECTION, L.K_MODE_PREVIOUS, L.K_MODE_SWITCH_TIME, L.K_MODE_PENDING]
+        kept = self.P[modes].copy()
+        self.P[:] = packed_parameters
+        self.P[modes] = kept
+        for index, value in (states or {}).items():
+            self.solver.y_view[index] = value
+        self.solver.restart(self.t)
+        if self.P[L.K_MODE_PENDING] > 0.5 and self.trigger_times:
+            self.solver.cv.CVodeSetStopTime(self.solver.mem, self.trigger_times[-1] + self.P[L.K_T_D])
+
+    def statistics(self) -> dict:
+        """CVODE's counters so far, the event counts and the wall time [s]."""
+        since_restart = self.solver.counters()
+        totals = {key: value + since_restart[key] for key, value in self.solver.totals.items()}
+        return dict(totals, events=len(self.trigger_times) + len(self.reversal_times),
+                    reversals=len(self.reversal_times), wall_time_s=_time.perf_counter() - self.started)
+
+    def close(self) -> None:
+        self.solver.close()
+
+    def __del__(self):
+        solver = getattr(self, "solver", None)
+        if solver is not None:
+            solver.close()
+
+    def _reverse(self, t):
+        """Apply a valve reversal at time t and restart the integrator from the current state."""
+        P = self.P
+        P[L.K_MODE_PREVIOUS] = P[L.K_MODE_DIRECTION]
+        P[L.K_MODE_DIRECTION] = -P[L.K_MODE_DIRECTION]
+        P[L.K_MODE_SWITCH_TIME] = t
+        P[L.K_MODE_PENDING] = 0.0
+        self.reversal_times.append(t)
+        self.solver.restart(t)
+        self.reversal_quadratures.append(self.solver.q_view.copy())
+
+
 def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, rtol: float = 1e-6,
-              atol_scale: float = 1e-6, max_steps: int = 200_000, first_step: float = 1e-7) -> SolverOutput:
+              atol_scale: float = 1e-6, max_steps: int = 200_000, first_step: float = 1e-7,
+              changes=()) -> SolverOutput:
     """Integrate from t_out[0] = 0 to t_out[-1], returning the states at every t_out.
 
     ``atol_scale`` times each state's scale (layout.STATES) is its absolute tolerance, so one
     number means the same relative precision for pressures in Pa and positions in m.
+    ``changes``: ``(time, packed parameters, {state index: value})`` triples, increasing in
+    time: from each time on the run uses those parameters (an input schedule; the sample at
+    that time still shows the old ones).
     """
-    from alpc.solver.callbacks import N_BUFFER
-
-    buffer = np.zeros(N_BUFFER)
-    buffer[:L.N_PARAMS] = packed_parameters
-    P = buffer[:L.N_PARAMS]
-    atol = np.array([atol_scale * s.scale for s in L.STATES + L.QUADRATURES])
-    started = _time.perf_counter()
-    solver = _Cvode(np.asarray(y0, float), buffer, rtol, atol, max_steps, first_step)
+    integrator = Integrator(packed_parameters, y0, float(t_out[0]), rtol, atol_scale, max_steps, first_step)
+    P = integrator.P
     n_out = len(t_out)
     Y = np.empty((n_out, L.N_STATES))
     direction = np.empty(n_out)
@@ -153,46 +275,27 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     Y[0] = y0
     direction[0], previous[0], switched[0] = P[L.K_MODE_DIRECTION], P[L.K_MODE_PREVIOUS], P[L.K_MODE_SWITCH_TIME]
     out = SolverOutput(t_out, Y, direction, previous, switched)
-    from alpc.solver.callbacks import advance
-
-    t_return = np.zeros(1)
-    k = 1
     try:
-        while k < n_out:
-            flag, k = advance(solver.mem.value, solver.y, t_return, t_out, k, Y, direction, previous, switched, P)
-            t_now = float(t_return[0])
-            if flag == 0:
-                break
-            if flag == 2:  # end-of-stroke trigger: the reversal follows after the dead time
-                out.trigger_times.append(t_now)
-                P[L.K_MODE_PENDING] = 1.0
-                if P[L.K_T_D] <= 0.0:
-                    _reverse(solver, P, t_now, out)
-                else:
-                    solver.cv.CVodeSetStopTime(solver.mem, t_now + P[L.K_T_D])
-            elif flag == 1:  # stop time reached: the valve reverses now
-                _reverse(solver, P, t_now, out)
-            else:
-                raise SolverError(
-                    f"solver failed at t = {t_now:.6g} s with {_modes_text(P)}: "
-                    f"{FLAG_TEXT.get(flag, f'CVODE flag {flag}')}; {ADVICE}")
-        solver.collect_statistics()
-        out.quadratures = solver.q_view.copy()
+        k = 1
+        for t_change, packed, states in changes:
+            if not t_out[0] < t_change < t_out[-1]:
+                continue
+            stop = int(np.searchsorted(t_out, t_change, side="right"))  # samples up to and at t_change
+            integrator.advance(t_out[k:stop], Y[k:stop], direction[k:stop], previous[k:stop], switched[k:stop])
+            if integrator.t < t_change:  # between two samples: integrate to the change itself
+                integrator.advance_to(t_change)
+            integrator.change_parameters(packed, states)
+            k = stop
+        integrator.advance(t_out[k:], Y[k:], direction[k:], previous[k:], switched[k:])
+        out.statistics = integrator.statistics()
+        out.quadratures = integrator.quadratures.copy()
     finally:
-        solver.close()
-    out.statistics = dict(solver.totals, events=len(out.trigger_times) + len(out.reversal_times),
-                          reversals=len(out.reversal_times), wall_time_s=_time.perf_counter() - started)
+        integrator.close()
+    out.trigger_times = integrator.trigger_times
+    out.reversal_times = integrator.reversal_times
+    out.reversal_quadratures = integrator.reversal_quadratures
     if not np.all(np.isfinite(Y)):
         raise SolverError(f"solver returned non-finite states with {_modes_text(P)}; {ADVICE}")
     return out
 
 
-def _reverse(solver, P, t, out):
-    """Apply a valve reversal at time t and restart the integrator from the current state."""
-    P[L.K_MODE_PREVIOUS] = P[L.K_MODE_DIRECTION]
-    P[L.K_MODE_DIRECTION] = -P[L.K_MODE_DIRECTION]
-    P[L.K_MODE_SWITCH_TIME] = t
-    P[L.K_MODE_PENDING] = 0.0
-    out.reversal_times.append(t)
-    solver.restart(t)
-    out.reversal_quadratures.append(solver.q_view.copy())

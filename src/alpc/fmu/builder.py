@@ -1,0 +1,74 @@
+"""``build_fmu``: the convertor with one parameter set as an FMI 2.0 co-simulation FMU.
+
+pythonfmu packs a small Python entry script (:data:`SCRIPT`), the parameter set as TOML
+(``resources/parameters.toml``) and its C wrapper into the FMU; the model itself is the alpc
+installed where the FMU runs. The entry script checks that alpc is importable and gives numba a
+writable cache before it loads the compiled model (:mod:`alpc.fmu.runtime`).
+"""
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+from alpc.errors import ParameterError
+from alpc.fmu.slave import PARAMETER_FILE
+from alpc.version import __version__
+
+MODEL_NAME = "AlpcConvertor"  # the FMI model identifier (the binary's name inside the FMU)
+
+SCRIPT = '''"""Entry point of the alpc convertor FMU (written by `alpc fmu`, alpc {version}).
+
+The model is the alpc Python package installed where this FMU runs; this file only checks that
+it is there and hands over to alpc.fmu.slave.ConvertorSlave."""
+import importlib.util
+import os
+import sys
+
+from pythonfmu import Fmi2Slave
+
+_spec = importlib.util.find_spec("alpc")
+if _spec is None:
+    class {name}(Fmi2Slave):
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            message = ("the alpc convertor FMU runs the alpc Python package, which is not importable by the "
+                       "Python that loaded the FMU (" + sys.executable + "); install it there with "
+                       "pip install 'alpc[fmu]' (the FMU needs Python with alpc installed where it runs)")
+            print("alpc FMU: " + message, file=sys.stderr)
+            raise ImportError(message)
+
+        def do_step(self, current_time, step_size):
+            return False
+else:
+    from alpc.fmu.runtime import prepare_numba_cache
+
+    prepare_numba_cache(os.path.dirname(_spec.origin))
+    from alpc.fmu.slave import ConvertorSlave
+
+    class {name}(ConvertorSlave):
+        """The ALPC convertor; built with alpc {version}."""
+
+        built_with = "{version}"
+'''
+
+
+def build_fmu(parameters="paper", out="alpc_convertor.fmu") -> Path:
+    """Write the FMU of ``parameters`` (a ParameterSet, a built-in set name or a TOML path) to
+    ``out`` (a ``.fmu`` path; written atomically) and return its path."""
+    from pythonfmu import FmuBuilder
+
+    from alpc.io.outputs import staged_output
+    from alpc.parameters import ParameterSet, load_parameter_set
+
+    out = Path(out)
+    if out.suffix != ".fmu":
+        raise ParameterError(f"--out = {str(out)!r} must be a file name ending in .fmu (e.g. alpc_convertor.fmu)")
+    pset = parameters if isinstance(parameters, ParameterSet) else load_parameter_set(parameters)
+    with tempfile.TemporaryDirectory(prefix="alpc-fmu-") as work, staged_output(out.parent) as stage:
+        work = Path(work)
+        script = work / "alpc_convertor.py"
+        script.write_text(SCRIPT.format(name=MODEL_NAME, version=__version__), encoding="utf-8")
+        (work / PARAMETER_FILE).write_text(pset.to_toml(), encoding="utf-8")
+        FmuBuilder.build_FMU(script, dest=stage / out.name, project_files=[work / PARAMETER_FILE],
+                             needsExecutionTool=True, canHandleVariableCommunicationStepSize=True)
+    return out

@@ -1,0 +1,34 @@
+"""What the FMU checks before it loads alpc's compiled model (no numba imported here).
+
+An FMU made by pythonfmu runs Python inside the importing tool; the model itself is the alpc
+installed there. :func:`prepare_numba_cache` gives numba a writable cache folder when alpc's own
+package folder is read-only (a system install, a locked-down station), so the compiled model is
+cached once instead of compiled at every instantiation.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+
+MISSING_ALPC = ("the alpc convertor FMU runs the alpc Python package, which is not importable by the Python "
+                "that loaded the FMU ({python}); install it there with pip install 'alpc[fmu]' "
+                "(the FMU needs Python with alpc installed where it runs)")
+
+
+def prepare_numba_cache(package_folder: str) -> str | None:
+    """Set NUMBA_CACHE_DIR to a writable user cache folder when numba is not loaded yet, the
+    variable is unset and ``package_folder`` (where numba would cache) is read-only. Returns the
+    folder set, or None when nothing needed changing."""
+    if os.environ.get("NUMBA_CACHE_DIR") or "numba" in sys.modules or os.access(package_folder, os.W_OK):
+        return None
+    home = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    for folder in (os.path.join(home, "alpc", "numba"), os.path.join(tempfile.gettempdir(), "alpc-numba-cache")):
+        try:
+            os.makedirs(folder, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(folder, os.W_OK):
+            os.environ["NUMBA_CACHE_DIR"] = folder
+            return folder
+    return None

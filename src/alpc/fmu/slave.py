@@ -1,0 +1,191 @@
+"""The convertor as an FMI 2.0 co-simulation slave (pythonfmu's ``Fmi2Slave``).
+
+``do_step`` advances the same compiled model and CVODE integrator as ``alpc simulate``
+(:class:`alpc.solver.Integrator`): the integrator and its state live from one step to the
+next, valve reversals are handled inside a step, and an input change restarts CVODE at the step
+boundary, exactly as an input schedule does in ``alpc simulate``. A failure returns an error
+status with the solver's (or the parameter's) message in the FMU log; no value is made up.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.default_experiment import DefaultExperiment
+
+from alpc.errors import AlpcError, ScenarioError
+from alpc.fmu.variables import INPUT_PORTS, OUTPUT_PORTS, PARAMETER_PORTS, UNITS
+from alpc.model import layout as L
+from alpc.model.derived import initial_state, input_states, pack
+from alpc.parameters import load_parameter_set
+from alpc.version import __version__
+
+PARAMETER_FILE = "parameters.toml"  # the baked-in set, in the FMU's resources folder
+STEP_TIME_TOLERANCE = 1e-9  # [s] a step must start where the last one ended
+
+
+class UnitReal(Real):
+    """pythonfmu's Real with the FMI ``unit`` attribute (pythonfmu 0.7 writes none)."""
+
+    def __init__(self, name: str, unit: str = "", **kwargs):
+        super().__init__(name, **kwargs)
+        self.unit = unit
+
+    def to_xml(self):
+        node = super().to_xml()
+        if self.unit:
+            node.find("Real").set("unit", self.unit)
+        return node
+
+
+class ConvertorSlave(Fmi2Slave):
+    """The ALPC convertor with the parameter set in ``resources/parameters.toml``."""
+
+    author = "alpc"
+    description = (f"Air-liquid pressurization convertor (alpc {__version__}): pneumatic piston, 5/2 valve, "
+                   f"hydraulic pistons, motor and load. Needs Python with alpc installed where it runs "
+                   f"(pip install 'alpc[fmu]').")
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3, tolerance=1e-6)
+    built_with = __version__
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        resources = Path(self.resources or ".")
+        self._base = load_parameter_set(resources / PARAMETER_FILE)
+        self._values = {p.name: float(self._base[p.parameter]) for p in PARAMETER_PORTS + INPUT_PORTS}
+        self._integrator = None
+        self._failed = ""
+        self._rtol = type(self).default_experiment.tolerance
+        self._t_start = 0.0
+        y0 = initial_state(self._base)
+        self._outputs = {p.name: float(y0[p.state]) if p.state >= 0 else 0.0 for p in OUTPUT_PORTS}
+        self._outputs["valve_direction"] = 1
+        for port in PARAMETER_PORTS:
+            self.register_variable(self._real(port, causality=Fmi2Causality.parameter,
+                                              variability=Fmi2Variability.fixed), nested=False)
+        for port in INPUT_PORTS:
+            self.register_variable(self._real(port, causality=Fmi2Causality.input,
+                                              variability=Fmi2Variability.continuous), nested=False)
+        for port in OUTPUT_PORTS:
+            getter = (lambda name=port.name: self._outputs[name])
+            if port.name == "valve_direction":
+                variable = Integer(port.name, causality=Fmi2Causality.output, variability=Fmi2Variability.discrete,
+                                   description=port.description, getter=getter)
+            else:
+                variable = UnitReal(port.name, unit=port.unit, causality=Fmi2Causality.output,
+                                    variability=Fmi2Variability.continuous, description=port.description,
+                                    getter=getter)
+            self.register_variable(variable, nested=False)
+        if self.built_with != __version__:
+            self.log(f"this FMU was built with alpc {self.built_with}; running with alpc {__version__}",
+                     Fmi2Status.warning)
+
+    def _real(self, port, **kwargs) -> UnitReal:
+        def setter(value, name=port.name):
+            self._values[name] = float(value)
+
+        return UnitReal(port.name, unit=port.unit, description=port.description,
+                        getter=lambda name=port.name: self._values[name], setter=setter, **kwargs)
+
+    def to_xml(self, model_options=dict()):
+        """The model description, with the units of the variables defined (FMI 2 UnitDefinitions
+        come right after CoSimulation)."""
+        from xml.etree.ElementTree import Element, SubElement
+
+        root = super().to_xml(model_options)
+        units = Element("UnitDefinitions")
+        for name, exponents in UNITS.items():
+            SubElement(SubElement(units, "Unit", name=name), "BaseUnit", {k: str(v) for k, v in exponents.items()})
+        position = [child.tag for child in root].index("CoSimulation") + 1
+        root.insert(position, units)
+        # the outputs are calculated at initialisation, so FMI 2 wants them as initial unknowns too
+        structure = root.find("ModelStructure")
+        outputs = structure.find("Outputs")
+        if outputs is not None:
+            initial = SubElement(structure, "InitialUnknowns")
+            for unknown in outputs:
+                SubElement(initial, "Unknown", index=unknown.get("index"))
+        return root
+
+    # --- FMI calls ------------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._t_start = float(start_time or 0.0)
+        if tolerance:
+            self._rtol = float(tolerance)
+
+    def exit_initialization_mode(self):
+        """Build the run's parameter set (the importer's values, validated as alpc validates any
+        set) and start the integrator; a bad value is refused here with the parameter's message."""
+        try:
+            pset = self._parameter_set(f"FMU parameters of {self.instance_name}")
+            from alpc.simulation import Scenario
+            from alpc.solver import Integrator
+
+            scenario = Scenario(duration=1.0, rtol=self._rtol)  # validates the tolerance like alpc simulate
+            self._applied = {p.name: self._values[p.name] for p in INPUT_PORTS}
+            self._pset = pset
+            self._integrator = Integrator(pack(pset), initial_state(pset), self._t_start, rtol=scenario.rtol,
+                                          atol_scale=scenario.atol, max_steps=scenario.max_steps)
+            self._update_outputs(self._t_start)
+        except AlpcError as exc:
+            self._fail(f"initialisation refused: {exc}")
+            raise
+
+    def do_step(self, current_time, step_size):
+        if self._failed or self._integrator is None:
+            self.log(self._failed or "do_step called before initialisation", Fmi2Status.error)
+            return False
+        try:
+            if abs(current_time - self._integrator.t) > STEP_TIME_TOLERANCE * max(1.0, abs(current_time)):
+                raise ScenarioError(f"do_step from t = {current_time:.9g} s, but the FMU is at "
+                                    f"t = {self._integrator.t:.9g} s (it cannot go back or skip)")
+            self._apply_inputs(current_time)
+            t_end = current_time + step_size
+            self._integrator.advance_to(t_end)
+            self._update_outputs(t_end)
+            return True
+        except AlpcError as exc:
+            self._fail(f"do_step from t = {current_time:.9g} s by {step_size:.9g} s failed: {exc}")
+            return False
+
+    def terminate(self):
+        if self._integrator is not None:
+            self._integrator.close()
+            self._integrator = None
+
+    # --- helpers --------------------------------------------------------------------------
+    def _parameter_set(self, origin: str):
+        changes = {p.parameter: self._values[p.name] for p in PARAMETER_PORTS + INPUT_PORTS
+                   if self._values[p.name] != self._base[p.parameter]}
+        return self._base.with_values(changes, origin=origin) if changes else self._base
+
+    def _apply_inputs(self, t):
+        """An input that changed since the last step takes effect now: new packed parameters,
+        CVODE restarted at ``t`` (alpc.solver.Integrator.change_parameters)."""
+        now = {p.name: self._values[p.name] for p in INPUT_PORTS}
+        if now == self._applied:
+            return
+        changes = {p.parameter: now[p.name] for p in INPUT_PORTS}
+        self._pset = self._pset.with_values(changes, origin=f"FMU inputs at t = {t:.9g} s")
+        self._integrator.change_parameters(pack(self._pset), input_states(self._pset))
+        self._applied = now
+
+    def _update_outputs(self, t):
+        from alpc.model.system import evaluate
+
+        y = self._integrator.y
+        P = self._integrator.P
+        signals = np.empty(L.N_SIGNALS)
+        evaluate(t, y, P, np.empty(L.N_STATES), np.empty(L.N_QUAD), signals)
+        for port in OUTPUT_PORTS:
+            if port.state >= 0:
+                self._outputs[port.name] = float(y[port.state])
+            elif port.signal >= 0:
+                self._outputs[port.name] = float(signals[port.signal])
+        self._outputs["valve_direction"] = int(P[L.K_MODE_DIRECTION])
+
+    def _fail(self, message: str):
+        self._failed = message
+        self.log(message, Fmi2Status.error)
