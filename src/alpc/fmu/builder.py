@@ -26,6 +26,11 @@ import sys
 
 from pythonfmu import Fmi2Slave
 
+# pythonfmu's loader (0.7) runs this file again at every instantiation and releases this module's
+# namespace once more than it holds it; without one more reference per run, the second instance
+# in a process finds a freed namespace ("module ... has no attribute {name}"). Kept: one dict.
+sys.__dict__.setdefault("_alpc_fmu_namespaces", []).append(globals())
+
 _spec = importlib.util.find_spec("alpc")
 if _spec is None:
     class {name}(Fmi2Slave):

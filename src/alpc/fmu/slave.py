@@ -19,6 +19,7 @@ from alpc.errors import AlpcError, ScenarioError
 from alpc.fmu.variables import INPUT_PORTS, OUTPUT_PORTS, PARAMETER_PORTS, UNITS
 from alpc.model import layout as L
 from alpc.model.derived import initial_state, input_states, pack
+from alpc.model.system import evaluate
 from alpc.parameters import load_parameter_set
 from alpc.version import __version__
 
@@ -56,6 +57,7 @@ class ConvertorSlave(Fmi2Slave):
         self._base = load_parameter_set(resources / PARAMETER_FILE)
         self._values = {p.name: float(self._base[p.parameter]) for p in PARAMETER_PORTS + INPUT_PORTS}
         self._integrator = None
+        self._scratch = (np.empty(L.N_SIGNALS), np.empty(L.N_STATES), np.empty(L.N_QUAD))
         self._failed = ""
         self._rtol = type(self).default_experiment.tolerance
         self._t_start = 0.0
@@ -173,12 +175,10 @@ class ConvertorSlave(Fmi2Slave):
         self._applied = now
 
     def _update_outputs(self, t):
-        from alpc.model.system import evaluate
-
         y = self._integrator.y
         P = self._integrator.P
-        signals = np.empty(L.N_SIGNALS)
-        evaluate(t, y, P, np.empty(L.N_STATES), np.empty(L.N_QUAD), signals)
+        signals, dy, dq = self._scratch
+        evaluate(t, y, P, dy, dq, signals)
         for port in OUTPUT_PORTS:
             if port.state >= 0:
                 self._outputs[port.name] = float(y[port.state])

@@ -162,7 +162,7 @@ class Integrator:
         self.reversal_times: list = []
         self.reversal_quadratures: list = []
         self._t_return = np.zeros(1)
-        self._one = (np.empty((1, L.N_STATES)), np.empty(1), np.empty(1), np.empty(1))
+        self._one = (np.empty(1), np.empty((1, L.N_STATES)), np.empty(1), np.empty(1), np.empty(1))
 
     @property
     def y(self) -> np.ndarray:
@@ -208,8 +208,9 @@ class Integrator:
 
     def advance_to(self, t: float) -> np.ndarray:
         """Integrate to time ``t`` [s] (one output time); returns the states there (a view)."""
-        Y, direction, previous, switched = self._one
-        self.advance(np.array([float(t)]), Y, direction, previous, switched)
+        t_out, Y, direction, previous, switched = self._one  # reused: one call per FMU step
+        t_out[0] = t
+        self.advance(t_out, Y, direction, previous, switched)
         return self.solver.y_view
 
     def change_parameters(self, packed_parameters: np.ndarray, states: dict | None = None) -> None:

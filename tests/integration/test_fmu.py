@@ -1,0 +1,176 @@
+"""The convertor FMU (alpc fmu, pythonfmu) run in FMPy against ``alpc simulate``.
+
+Oracles: FMPy's own model-description checker (``validate_fmu``); ``alpc simulate`` on the same
+parameter set and input schedule (the reference implementation: the FMU is meant to advance the
+same compiled model and CVODE integrator, so per-cycle means must agree within 0.1 % and valve
+reversals within one communication step); the parameter catalogue's range messages. The FMU is
+built once per module; runs are 30 s (the issue's scenario) or shorter where the claim is about
+identity rather than the full run.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+pytest.importorskip("pythonfmu")
+
+from fmpy import read_model_description, simulate_fmu  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+from alpc.analysis.metrics import cycle_statistics  # noqa: E402
+from alpc.fmu import build_fmu  # noqa: E402
+from alpc.parameters import load_parameter_set  # noqa: E402
+from alpc.simulation import Scenario, simulate  # noqa: E402
+
+STEP = 1e-3  # [s] communication step (= alpc simulate's output step)
+SIGNALS = {"output_torque": "output_torque", "motor_speed": "motor_speed", "motor_flow": "motor_flow"}
+
+
+@pytest.fixture(scope="module")
+def fmu_path(tmp_path_factory):
+    return str(build_fmu("paper", tmp_path_factory.mktemp("fmu") / "alpc_convertor.fmu"))
+
+
+def fmu_reversals(result) -> np.ndarray:
+    """Communication points at which the FMU first reports a new valve direction [s]."""
+    d = result["valve_direction"]
+    return result["time"][1:][np.diff(d) != 0]
+
+
+def per_cycle_means(t, y, reversal_times):
+    return np.array(cycle_statistics(t, y, reversal_times)["cycle_means"])
+
+
+def assert_matches(fmu_result, reference, step=STEP):
+    """Per-cycle means of torque, speed and flow within 0.1 %, reversals within one step."""
+    rev = np.array(reference.reversal_times)
+    found = fmu_reversals(fmu_result)
+    assert len(found) == len(rev), (found, rev)
+    # the FMU reports a reversal at the first communication point after it (one step at most)
+    assert np.all(np.abs(found - rev) <= step + 1e-9), found - rev
+    np.testing.assert_allclose(fmu_result["time"], reference.t, rtol=0, atol=1e-9)
+    for fmu_name, signal in SIGNALS.items():
+        ours = per_cycle_means(fmu_result["time"], fmu_result[fmu_name], rev)
+        theirs = per_cycle_means(reference.t, reference[signal], rev)
+        np.testing.assert_allclose(ours, theirs, rtol=1e-3, err_msg=fmu_name)
+
+
+def test_fmu_validates_and_declares_units(fmu_path):
+    """FMPy's checker finds no problem; every Real input, output and parameter has the unit of
+    the parameter catalogue (oracle: specs.py via the TOML set, and layout.py for outputs)."""
+    assert validate_fmu(fmu_path) == []
+    md = read_model_description(fmu_path)
+    units = {v.name: v.unit for v in md.modelVariables}
+    causality = {v.name: v.causality for v in md.modelVariables}
+    assert units["supply_pressure"] == "Pa" and causality["supply_pressure"] == "input"
+    assert units["load_torque"] == "N.m" and causality["load_torque"] == "input"
+    assert units["motor_speed"] == "rad/s" and units["motor_flow"] == "m3/s" and units["air_mass_flow"] == "kg/s"
+    assert units["converter.stroke"] == "m" and causality["converter.stroke"] == "parameter"
+    assert {u.name for u in md.unitDefinitions} >= {u for u in units.values() if u}
+    start = {v.name: float(v.start) for v in md.modelVariables if v.start is not None}
+    pset = load_parameter_set("paper")
+    assert start["converter.stroke"] == pset["converter.stroke"]
+    assert start["supply_pressure"] == pset["supply.pressure"]
+    assert "Python with alpc installed" in md.description
+
+
+def test_fmu_reproduces_alpc_simulate(fmu_path, paper_run):
+    """30 s at a 1 ms communication step: per-cycle mean torque, speed and flow within 0.1 % of
+    ``alpc simulate`` (same set, 1 ms output step), reversal times within one step."""
+    result = simulate_fmu(fmu_path, stop_time=30.0, step_size=STEP, output_interval=STEP)
+    assert_matches(result, paper_run)
+
+
+def step_input(rows):
+    """An FMPy input table with step changes: ``rows`` of (time, supply_pressure, load_torque),
+    each value held until the next row (the row is repeated at the change, FMPy's event form)."""
+    table = [(0.0, rows[0][1], rows[0][2])]
+    for (t, p, T), (_, p0, T0) in zip(rows[1:], rows[:-1]):
+        table += [(t, p0, T0), (t, p, T)]
+    table.append((1e3, rows[-1][1], rows[-1][2]))
+    return np.array(table, dtype=[("time", float), ("supply_pressure", float), ("load_torque", float)])
+
+
+def test_step_changes_of_the_inputs_match_the_input_schedule(fmu_path, paper_run):
+    """load_torque 0.2 -> 1.0 N m at 12 s and supply_pressure 0.6 -> 0.5 MPa at 18 s in FMPy give
+    the response of ``alpc simulate`` with the same input schedule (reversals within one step,
+    per-cycle means within 0.1 %), and that response differs from the run without changes."""
+    rows = [(0.0, 6e5, 0.2), (12.0, 6e5, 1.0), (18.0, 5e5, 1.0)]
+    result = simulate_fmu(fmu_path, stop_time=30.0, step_size=STEP, output_interval=STEP, input=step_input(rows))
+    reference = simulate("paper", Scenario(duration=30.0, inputs=[(12.0, {"load_torque": 1.0}),
+                                                                  (18.0, {"supply_pressure": 5e5})]))
+    assert_matches(result, reference)
+    # the inputs mattered: after 18 s the reversals are far (> 50 steps) from the unchanged run's
+    late = [r for r in reference.reversal_times if r > 20.0]
+    unchanged = np.array(paper_run.reversal_times)
+    assert min(np.min(np.abs(unchanged - r)) for r in late) > 50 * STEP
+
+
+def test_two_instances_in_one_process_keep_their_own_parameters(fmu_path, tmp_path):
+    """Two instances of the FMU, one with a 600 mm stroke, stepped alternately in one process,
+    each reproduce their own ``alpc simulate`` reversal times (within one step) over 8 s."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(fmu_path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    folder = extract(fmu_path, str(tmp_path / "unzipped"))
+    instances = []
+    for name, stroke in (("long", 0.9), ("short", 0.6)):
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier,
+                        instanceName=name)
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal([vr["converter.stroke"]], [stroke])
+        fmu.exitInitializationMode()
+        instances.append(fmu)
+    n = 8000
+    direction = np.zeros((2, n + 1))
+    direction[:, 0] = 1
+    for k in range(n):
+        for i, fmu in enumerate(instances):
+            fmu.doStep(currentCommunicationPoint=k * STEP, communicationStepSize=STEP)
+            direction[i, k + 1] = fmu.getInteger([vr["valve_direction"]])[0]
+    for fmu in instances:
+        fmu.terminate()
+        fmu.freeInstance()
+    t = np.arange(n + 1) * STEP
+    pset = load_parameter_set("paper")
+    for i, stroke in enumerate((0.9, 0.6)):
+        reference = simulate(pset.with_values({"converter.stroke": stroke}), duration=8.0)
+        found = t[1:][np.diff(direction[i]) != 0]
+        rev = np.array(reference.reversal_times)
+        assert len(found) == len(rev) and len(rev) >= 2
+        assert np.all(np.abs(found - rev - STEP / 2) <= STEP / 2 + 1e-9)
+
+
+def test_second_load_of_the_same_fmu_gives_the_same_answer(fmu_path, paper_run):
+    """Two simulate_fmu calls of the same file in one process (a fresh extract and load each
+    time) both reproduce the first 5 s of ``alpc simulate`` exactly (same CVODE calls)."""
+    n = 5001
+    for _ in range(2):
+        result = simulate_fmu(fmu_path, stop_time=5.0, step_size=STEP, output_interval=STEP)
+        np.testing.assert_allclose(result["motor_speed"], paper_run["motor_speed"][:n], rtol=1e-12, atol=1e-12)
+
+
+def test_out_of_range_parameter_is_refused_at_initialisation(fmu_path, capfd):
+    """converter.stroke = 30 m is refused at exitInitializationMode with the catalogue's message."""
+    with pytest.raises(fmpy.fmi1.FMICallException, match="fmi2ExitInitializationMode"):
+        simulate_fmu(fmu_path, stop_time=1.0, step_size=STEP, start_values={"converter.stroke": 30.0},
+                     debug_logging=True)
+    out = capfd.readouterr()
+    assert "converter.stroke = 30000 mm must be > 0 mm and <= 20000 mm" in out.out + out.err
+
+
+def test_out_of_range_input_fails_the_step_with_its_message(fmu_path, capfd):
+    """A negative load torque arriving at t = 0.5 s fails that doStep (pythonfmu's fmi2Discard with
+    the terminated flag, an fmi2Error message in the log naming the parameter's range); FMPy
+    stops there, so no value is produced after the last good step."""
+    table = np.array([(0.0, 6e5, 0.2), (0.5, 6e5, 0.2), (0.5, 6e5, -1.0), (2.0, 6e5, -1.0)],
+                     dtype=[("time", float), ("supply_pressure", float), ("load_torque", float)])
+    result = simulate_fmu(fmu_path, stop_time=1.0, step_size=STEP, input=table, debug_logging=True)
+    assert result["time"][-1] == pytest.approx(0.5, abs=1e-12)
+    log = "".join(capfd.readouterr())
+    assert "[ERROR] do_step from t = 0.5 s by 0.001 s failed: load.external_torque = -1 N*m must be >= 0 N*m" in log
