@@ -174,3 +174,71 @@ def test_out_of_range_input_fails_the_step_with_its_message(fmu_path, capfd):
     assert result["time"][-1] == pytest.approx(0.5, abs=1e-12)
     log = "".join(capfd.readouterr())
     assert "[ERROR] do_step from t = 0.5 s by 0.001 s failed: load.external_torque = -1 N*m must be >= 0 N*m" in log
+
+
+def test_fmu_command_writes_the_fmu_and_refuses_a_bad_name(tmp_path, capsys):
+    """alpc fmu writes a valid FMU with the --set value as the parameter's start value; an --out
+    without .fmu exits 2 and writes nothing."""
+    from alpc import cli
+
+    out = tmp_path / "mine.fmu"
+    assert cli.main(["fmu", "--set", "converter.stroke=1100mm", "--out", str(out)]) == 0
+    start = {v.name: v.start for v in read_model_description(str(out)).modelVariables}
+    assert float(start["converter.stroke"]) == pytest.approx(1.1)
+    assert cli.main(["fmu", "--out", str(tmp_path / "mine.zip")]) == 2
+    assert not (tmp_path / "mine.zip").exists()
+    assert "must be a file name ending in .fmu" in capsys.readouterr().err
+
+
+def test_fmu_without_alpc_says_what_to_install(fmu_path, tmp_path):
+    """Loaded by a Python that cannot import alpc (every sys.path folder holding an alpc package
+    removed before FMPy loads the FMU), instantiation fails with the message naming the missing
+    package and the pip command."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    code = ("import importlib.util, os, sys\n"
+            "sys.path[:] = [p for p in sys.path if not os.path.isdir(os.path.join(p or '.', 'alpc'))]\n"
+            "assert importlib.util.find_spec('alpc') is None, 'alpc importable: the test needs it absent'\n"
+            "from fmpy import simulate_fmu\n"
+            f"simulate_fmu({fmu_path!r}, stop_time=0.01, step_size=1e-3)\n")
+    run = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+                         timeout=120)
+    if "alpc importable" in run.stderr:
+        pytest.skip("alpc is installed in this Python, so its absence cannot be shown")
+    assert run.returncode != 0
+    assert "not importable by the Python that loaded the FMU" in run.stderr
+    assert "pip install 'alpc[fmu]'" in run.stderr
+
+
+def test_failed_step_reports_an_error_and_never_a_value(tmp_path, monkeypatch):
+    """The slave itself (no FMI wrapper): when the integrator raises SolverError, do_step returns
+    False with the solver's message logged at error status, the outputs keep the last good values,
+    and every later step fails too."""
+    from pythonfmu.enums import Fmi2Status
+
+    from alpc.errors import SolverError
+    from alpc.fmu.slave import PARAMETER_FILE, ConvertorSlave
+
+    (tmp_path / PARAMETER_FILE).write_text(load_parameter_set("paper").to_toml())
+    slave = ConvertorSlave(instance_name="probe", resources=str(tmp_path))
+    slave.setup_experiment(0.0)
+    slave.exit_initialization_mode()
+    assert slave.do_step(0.0, STEP)
+    good = slave.get_real([slave_vr(slave, "motor_speed")])
+
+    def fail(t):
+        raise SolverError("solver failed at t = 0.001 s with valve direction +1: the linear solve failed")
+
+    monkeypatch.setattr(slave._integrator, "advance_to", fail)
+    assert slave.do_step(STEP, STEP) is False
+    assert slave.get_real([slave_vr(slave, "motor_speed")]) == good
+    last = slave.log_queue[-1]
+    assert last.status == Fmi2Status.error and "the linear solve failed" in last.msg
+    assert slave.do_step(STEP, STEP) is False
+
+
+def slave_vr(slave, name):
+    return next(vr for vr, v in slave.vars.items() if v.name == name)

@@ -82,3 +82,33 @@ def test_out_of_range_scheduled_value_names_the_parameter():
     """A negative load torque in the schedule is refused with the catalogue's message."""
     with pytest.raises(ParameterError, match=r"load.external_torque = -1 N\*m must be >= 0 N\*m \(from scenario inputs at t = 1 s\)"):
         simulate("paper", Scenario(duration=2.0, inputs=[(1.0, {"load_torque": -1.0})]))
+
+
+def test_input_change_during_the_dead_time_keeps_the_pending_reversal():
+    """A load change 10 ms after an end-of-stroke trigger (CVODE restarted while the reversal is
+    pending) still reverses the valve at trigger + dead time (30 ms), to 1e-9 s."""
+    plain = simulate("paper", duration=3.0)
+    trigger = plain.trigger_times[0]
+    step = simulate("paper", Scenario(duration=3.0, inputs=[(trigger + 0.01, {"load_torque": 0.5})]))
+    assert step.trigger_times[0] == trigger
+    assert step.reversal_times[0] == pytest.approx(trigger + 0.03, abs=1e-9)
+
+
+def test_simulate_command_reads_an_input_file(tmp_path, capsys):
+    """alpc simulate --input FILE.csv runs the schedule (recorded in summary.json) and exits 0; a
+    file with a bad column exits 2 and writes nothing."""
+    import json
+
+    from alpc import cli
+
+    good = tmp_path / "inputs.csv"
+    good.write_text("time [s],load_torque [N*m]\n1.5,0.8\n")
+    out = tmp_path / "run"
+    assert cli.main(["simulate", "--duration", "3s", "--no-plot", "--input", str(good), "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"]["inputs"] == [[1.5, [["load.external_torque", 0.8]]]]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time [s],torque [N*m]\n1.5,0.8\n")
+    assert cli.main(["simulate", "--duration", "3s", "--input", str(bad), "--out", str(tmp_path / "no")]) == 2
+    assert not (tmp_path / "no").exists()
+    assert "column 'torque' is not an input" in capsys.readouterr().err
