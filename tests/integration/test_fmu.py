@@ -242,3 +242,19 @@ def test_failed_step_reports_an_error_and_never_a_value(tmp_path, monkeypatch):
 
 def slave_vr(slave, name):
     return next(vr for vr, v in slave.vars.items() if v.name == name)
+
+
+def test_fmus_of_two_sets_in_one_process_each_use_their_own_set(fmu_path, tmp_path):
+    """An FMU built from a set with an 800 mm stroke, loaded after the paper FMU in the same process
+    (pythonfmu shares the entry module between them), reproduces its own ``alpc simulate``
+    reversal times over 6 s, not the paper set's."""
+    pset = load_parameter_set("paper").with_values({"converter.stroke": 0.8})
+    other = str(build_fmu(pset, tmp_path / "short.fmu"))
+    simulate_fmu(fmu_path, stop_time=0.01, step_size=STEP)  # the paper FMU is loaded first
+    result = simulate_fmu(other, stop_time=6.0, step_size=STEP, output_interval=STEP)
+    reference = simulate(pset, duration=6.0)
+    paper = simulate("paper", duration=6.0)
+    found = fmu_reversals(result)
+    assert len(found) == len(reference.reversal_times) >= 2
+    assert np.all(np.abs(found - np.array(reference.reversal_times)) <= STEP + 1e-9)
+    assert abs(found[0] - paper.reversal_times[0]) > 100 * STEP

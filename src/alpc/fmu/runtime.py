@@ -1,8 +1,9 @@
 """What the FMU checks before it loads alpc's compiled model (no numba imported here).
 
 An FMU made by pythonfmu runs Python inside the importing tool; the model itself is the alpc
-installed there. :func:`prepare_numba_cache` gives numba a writable cache folder when alpc's own
-package folder is read-only (a system install, a locked-down station), so the compiled model is
+installed there (the FMU's entry script, :data:`alpc.fmu.builder.SCRIPT`, says so when it is
+not). :func:`prepare_numba_cache` gives numba a writable cache folder when alpc's own package
+folder is read-only (a system install, a locked-down station), so the compiled model is
 cached once instead of compiled at every instantiation.
 """
 from __future__ import annotations
@@ -10,10 +11,6 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
-
-MISSING_ALPC = ("the alpc convertor FMU runs the alpc Python package, which is not importable by the Python "
-                "that loaded the FMU ({python}); install it there with pip install 'alpc[fmu]' "
-                "(the FMU needs Python with alpc installed where it runs)")
 
 
 def prepare_numba_cache(package_folder: str) -> str | None:

@@ -142,9 +142,9 @@ class Integrator:
     ``advance(t_out, ...)`` integrates to each time of ``t_out`` in turn (increasing, after the
     current time), storing the states and valve modes there; :func:`integrate` calls it once
     for a whole run and the FMU (:mod:`alpc.fmu`) once per communication step, so both follow
-    the same internal steps. ``change_parameters(packed, t)`` replaces the packed parameters
-    (an input step: supply pressure, load torque) at the current time ``t`` and restarts CVODE
-    there, as a valve reversal does. ``close()`` frees the C memory (also on garbage collection).
+    the same internal steps. ``change_parameters(packed, states)`` replaces the packed
+    parameters (an input step: supply pressure, load torque) at the current time ``t`` and
+    restarts CVODE there, as a valve reversal does. ``close()`` frees the C memory (also on garbage collection).
     """
 
     def __init__(self, packed_parameters: np.ndarray, y0: np.ndarray, t0: float = 0.0, rtol: float = 1e-6,
