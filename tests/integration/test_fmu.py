@@ -165,13 +165,13 @@ def test_out_of_range_parameter_is_refused_at_initialisation(fmu_path, capfd):
 
 
 def test_out_of_range_input_fails_the_step_with_its_message(fmu_path, capfd):
-    """A negative load torque arriving at t = 0.5 s fails that doStep (pythonfmu's fmi2Discard with
-    the terminated flag, an fmi2Error message in the log naming the parameter's range); FMPy
-    stops there, so no value is produced after the last good step."""
+    """A negative load torque arriving at t = 0.5 s fails that doStep with an error status (FMPy
+    raises; pythonfmu reports a Python exception as fmi2Fatal) and the parameter's range
+    message logged at error status; the run does not go on quietly."""
     table = np.array([(0.0, 6e5, 0.2), (0.5, 6e5, 0.2), (0.5, 6e5, -1.0), (2.0, 6e5, -1.0)],
                      dtype=[("time", float), ("supply_pressure", float), ("load_torque", float)])
-    result = simulate_fmu(fmu_path, stop_time=1.0, step_size=STEP, input=table, debug_logging=True)
-    assert result["time"][-1] == pytest.approx(0.5, abs=1e-12)
+    with pytest.raises(fmpy.fmi1.FMICallException, match=r"fmi2DoStep failed with status 4"):
+        simulate_fmu(fmu_path, stop_time=1.0, step_size=STEP, input=table, debug_logging=True)
     log = "".join(capfd.readouterr())
     assert "[ERROR] do_step from t = 0.5 s by 0.001 s failed: load.external_torque = -1 N*m must be >= 0 N*m" in log
 
@@ -214,12 +214,12 @@ def test_fmu_without_alpc_says_what_to_install(fmu_path, tmp_path):
 
 
 def test_failed_step_reports_an_error_and_never_a_value(tmp_path, monkeypatch):
-    """The slave itself (no FMI wrapper): when the integrator raises SolverError, do_step returns
-    False with the solver's message logged at error status, the outputs keep the last good values,
-    and every later step fails too."""
+    """The slave itself (no FMI wrapper): when the integrator raises SolverError, do_step logs the
+    solver's message at error status and raises it (an error status through pythonfmu), the
+    outputs keep the last good values, and every later step fails too."""
     from pythonfmu.enums import Fmi2Status
 
-    from alpc.errors import SolverError
+    from alpc.errors import AlpcError, SolverError
     from alpc.fmu.slave import PARAMETER_FILE, ConvertorSlave
 
     (tmp_path / PARAMETER_FILE).write_text(load_parameter_set("paper").to_toml())
@@ -233,11 +233,14 @@ def test_failed_step_reports_an_error_and_never_a_value(tmp_path, monkeypatch):
         raise SolverError("solver failed at t = 0.001 s with valve direction +1: the linear solve failed")
 
     monkeypatch.setattr(slave._integrator, "advance_to", fail)
-    assert slave.do_step(STEP, STEP) is False
+    with pytest.raises(SolverError, match="the linear solve failed"):
+        slave.do_step(STEP, STEP)
     assert slave.get_real([slave_vr(slave, "motor_speed")]) == good
     last = slave.log_queue[-1]
-    assert last.status == Fmi2Status.error and "the linear solve failed" in last.msg
-    assert slave.do_step(STEP, STEP) is False
+    assert last.status == Fmi2Status.error and "do_step from t = 0.001 s" in last.msg
+    assert "the linear solve failed" in last.msg
+    with pytest.raises(AlpcError, match="the linear solve failed"):
+        slave.do_step(STEP, STEP)
 
 
 def slave_vr(slave, name):

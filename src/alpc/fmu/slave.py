@@ -136,9 +136,14 @@ class ConvertorSlave(Fmi2Slave):
             raise
 
     def do_step(self, current_time, step_size):
+        """Advance from ``current_time`` by ``step_size`` [s]. A failure logs the message at error
+        status and raises, which pythonfmu returns as an error status (fmi2Fatal) that the
+        master cannot overlook; returning False would give fmi2Discard, which FMPy treats as a
+        quiet early end of the run."""
         if self._failed or self._integrator is None:
-            self.log(self._failed or "do_step called before initialisation", Fmi2Status.error)
-            return False
+            message = self._failed or "do_step called before initialisation"
+            self.log(message, Fmi2Status.error)
+            raise ScenarioError(message)
         try:
             if abs(current_time - self._integrator.t) > STEP_TIME_TOLERANCE * max(1.0, abs(current_time)):
                 raise ScenarioError(f"do_step from t = {current_time:.9g} s, but the FMU is at "
@@ -150,7 +155,7 @@ class ConvertorSlave(Fmi2Slave):
             return True
         except AlpcError as exc:
             self._fail(f"do_step from t = {current_time:.9g} s by {step_size:.9g} s failed: {exc}")
-            return False
+            raise
 
     def terminate(self):
         if self._integrator is not None:
