@@ -26,7 +26,8 @@ class Scenario:
     each state's scale, layout.STATES) are the integrator tolerances. ``inputs``: an input
     schedule, ``(time [s], {"supply_pressure": Pa gauge, "load_torque": N m})`` rows whose values
     hold from their time on (:mod:`alpc.parameters.schedule`; ``alpc simulate --input FILE.csv``);
-    the sample at a change's time still shows the values before it."""
+    the sample at a change's time still shows the values before it; the result's parameters are
+    those in force at t = 0."""
 
     duration: float = 30.0
     output_step: float = 1e-3
