@@ -261,3 +261,29 @@ def test_fmus_of_two_sets_in_one_process_each_use_their_own_set(fmu_path, tmp_pa
     assert len(found) == len(reference.reversal_times) >= 2
     assert np.all(np.abs(found - np.array(reference.reversal_times)) <= STEP + 1e-9)
     assert abs(found[0] - paper.reversal_times[0]) > 100 * STEP
+
+
+def test_reset_starts_the_run_again(fmu_path, tmp_path, paper_run):
+    """fmi2Reset then a new initialisation replays the run from t = 0: after 0.5 s both passes
+    equal ``alpc simulate``'s sample exactly (pythonfmu re-creates the Python slave)."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(fmu_path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu_path, str(tmp_path / "u")),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="reset")
+    fmu.instantiate()
+    speeds = []
+    for run in range(2):
+        if run:
+            fmu.reset()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        for k in range(500):
+            fmu.doStep(currentCommunicationPoint=k * STEP, communicationStepSize=STEP)
+        speeds.append(fmu.getReal([vr["motor_speed"]])[0])
+    fmu.terminate()
+    fmu.freeInstance()
+    assert speeds[0] == speeds[1] == paper_run["motor_speed"][500]
