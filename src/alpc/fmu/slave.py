@@ -25,6 +25,17 @@ from alpc.version import __version__
 
 PARAMETER_FILE = "parameters.toml"  # the baked-in set, in the FMU's resources folder
 STEP_TIME_TOLERANCE = 1e-9  # [s] a step must start where the last one ended
+_STATE_OUTPUTS = tuple((p.name, p.state) for p in OUTPUT_PORTS if p.state >= 0)
+_SIGNAL_OUTPUTS = tuple((p.name, p.signal) for p in OUTPUT_PORTS if p.signal >= 0)
+_SETS: dict = {}  # parameter-file text -> ParameterSet: instances of one FMU parse it once
+
+
+def _baked_set(path: Path):
+    """The FMU's parameter set, read once per process for each file content (sets are immutable)."""
+    text = path.read_text(encoding="utf-8")
+    if text not in _SETS:
+        _SETS[text] = load_parameter_set(path)
+    return _SETS[text]
 
 
 class UnitReal(Real):
@@ -54,7 +65,7 @@ class ConvertorSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         resources = Path(self.resources or ".")
-        self._base = load_parameter_set(resources / PARAMETER_FILE)
+        self._base = _baked_set(resources / PARAMETER_FILE)
         self._values = {p.name: float(self._base[p.parameter]) for p in PARAMETER_PORTS + INPUT_PORTS}
         self._integrator = None
         self._scratch = (np.empty(L.N_SIGNALS), np.empty(L.N_STATES), np.empty(L.N_QUAD))
@@ -184,12 +195,34 @@ class ConvertorSlave(Fmi2Slave):
         P = self._integrator.P
         signals, dy, dq = self._scratch
         evaluate(t, y, P, dy, dq, signals)
-        for port in OUTPUT_PORTS:
-            if port.state >= 0:
-                self._outputs[port.name] = float(y[port.state])
-            elif port.signal >= 0:
-                self._outputs[port.name] = float(signals[port.signal])
-        self._outputs["valve_direction"] = int(P[L.K_MODE_DIRECTION])
+        outputs = self._outputs
+        for name, index in _STATE_OUTPUTS:
+            outputs[name] = float(y[index])
+        for name, index in _SIGNAL_OUTPUTS:
+            outputs[name] = float(signals[index])
+        outputs["valve_direction"] = int(P[L.K_MODE_DIRECTION])
+
+    # pythonfmu's get_real/get_integer check every variable's class per call (an ABC isinstance);
+    # the types are fixed at registration, so look the getters up once (same errors as pythonfmu)
+    def get_real(self, vrs):
+        getters = self._getters(Real)
+        try:
+            return [float(getters[vr]()) for vr in vrs]
+        except KeyError as exc:
+            raise TypeError(f"Variable with valueReference={exc.args[0]} is not of type Real!") from None
+
+    def get_integer(self, vrs):
+        getters = self._getters(Integer)
+        try:
+            return [int(getters[vr]()) for vr in vrs]
+        except KeyError as exc:
+            raise TypeError(f"Variable with valueReference={exc.args[0]} is not of type Integer!") from None
+
+    def _getters(self, kind):
+        cache = self.__dict__.setdefault("_getter_cache", {})
+        if kind not in cache:
+            cache[kind] = {vr: v.getter for vr, v in self.vars.items() if isinstance(v, kind)}
+        return cache[kind]
 
     def _fail(self, message: str):
         self._failed = message
