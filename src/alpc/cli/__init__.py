@@ -13,12 +13,12 @@ import argparse
 import re
 import sys
 
-from alpc.cli import data, explore, params, simulate, study, sweep
+from alpc.cli import data, explore, fmu, params, simulate, study, sweep
 from alpc.errors import AlpcError, SolverError
 
 EXIT_BAD_INPUT, EXIT_SOLVER, EXIT_INTERRUPTED = 2, 3, 130
 
-COMMANDS = (simulate, params, study, sweep, data, explore)  # the order of `alpc --help`
+COMMANDS = (simulate, params, study, sweep, data, explore, fmu)  # the order of `alpc --help`
 
 
 def build_parser() -> argparse.ArgumentParser:
