@@ -274,6 +274,12 @@ def _check_executor(workers, scheduler, dask_local) -> int | None:
     return workers
 
 
+def check_executor(workers=None, scheduler=None, dask_local=None) -> int | None:
+    """Check the executor options (``--workers``, ``--scheduler``, ``--dask-local``) before any run;
+    returns the local worker count."""
+    return _check_executor(workers, scheduler, dask_local)
+
+
 def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], scenario: Scenario | None = None,
                 workers: int | None = None, scheduler: str | None = None, dask_local: int | None = None,
                 out_dir=None, resume: bool = False, progress: bool = True):

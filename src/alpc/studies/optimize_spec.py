@@ -1,0 +1,218 @@
+"""Optimisation specs: a TOML file -> parameter ranges, objectives, constraints and settings.
+
+The file is written like a sweep spec (docs/sweeps.md): ``[optimize]`` (method, base, population,
+generations, seed), ``[scenario]``, ``[parameters]`` (min/max ranges, ``scale = "log"``, parsed by
+:func:`alpc.studies.spec.parse_range`), ``[objectives]`` (design-metric name = "min" or "max") and
+an optional ``[constraints]`` (metric name = "<= 8 MPa", a quantity in the metric's unit). Every
+mistake is found here, before any run (docs/optimisation.md).
+"""
+from __future__ import annotations
+
+import difflib
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from alpc.analysis.design_metrics import METRIC_UNITS
+from alpc.errors import ScenarioError
+from alpc.io.files import read_config
+from alpc.parameters import ParameterSet
+from alpc.simulation import Scenario
+from alpc.studies.spec import ParameterRange, _flatten, _load_base, _bad_key, _integer, parse_range, parse_scenario
+
+METHODS = ("nsga2", "nsga3", "ga", "auto")
+DIRECTIONS = ("min", "max")
+_TABLES = ("optimize", "scenario", "parameters", "objectives", "constraints")
+_OPTIMIZE_KEYS = ("method", "base", "population", "generations", "seed")
+_CONSTRAINT = re.compile(r"^\s*(<=|>=)\s*(.+?)\s*$")
+
+
+@dataclass(frozen=True)
+class Objective:
+    """A design metric to minimise or maximise."""
+
+    metric: str
+    direction: str  # "min" or "max"
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """``metric <= bound`` or ``metric >= bound``, the bound in the metric's table unit."""
+
+    metric: str
+    operator: str  # "<=" or ">="
+    bound: float
+    text: str      # as written, for the report
+
+
+@dataclass(frozen=True)
+class OptimizeSpec:
+    """A parsed optimisation problem and its settings."""
+
+    origin: str
+    method: str  # the algorithm used: nsga2, nsga3 or ga (resolved from "auto"/the objective count)
+    base: ParameterSet
+    parameters: tuple[ParameterRange, ...]
+    scenario: Scenario
+    objectives: tuple[Objective, ...]
+    constraints: tuple[Constraint, ...] = ()
+    population: int = 40
+    generations: int = 25
+    seed: int = 1
+
+
+def suggest_metric(name: str) -> str:
+    close = difflib.get_close_matches(name, list(METRIC_UNITS), n=3, cutoff=0.5)
+    return f"; did you mean {', '.join(close)}?" if close else "; the metric names are listed in docs/sweeps.md"
+
+
+def check_metric(name, where: str) -> str:
+    """``name`` must be a design metric of the sweep table (without its unit)."""
+    if not isinstance(name, str) or name not in METRIC_UNITS:
+        raise ScenarioError(f"{where}: unknown metric {name!r}{suggest_metric(str(name))}")
+    return name
+
+
+def parse_objectives(table, origin: str) -> tuple[Objective, ...]:
+    if not isinstance(table, dict) or not table:
+        raise ScenarioError(f"{origin} has no [objectives]; write e.g. torque_mean = \"max\"")
+    out = []
+    for name, direction in table.items():
+        check_metric(name, f"{origin} [objectives]")
+        if direction not in DIRECTIONS:
+            raise ScenarioError(f"{origin} [objectives] {name} = {direction!r} must be \"min\" or \"max\"")
+        out.append(Objective(name, direction))
+    return tuple(out)
+
+
+def parse_bound(metric: str, text, where: str) -> tuple[str, float]:
+    """``"<= 8 MPa"`` -> ("<=", 8.0) in the metric's unit ``METRIC_UNITS[metric]``."""
+    unit = METRIC_UNITS[metric]
+    match = _CONSTRAINT.match(text) if isinstance(text, str) else None
+    example = f"\"<= 8 {unit}\"" if unit != "-" else "\"<= 0.5\""
+    if not match:
+        raise ScenarioError(f"{where} = {text!r} must be a bound such as {example}")
+    operator, quantity = match.groups()
+    from alpc.parameters.units import registry
+
+    try:
+        value = registry().Quantity(quantity)
+    except Exception:
+        raise ScenarioError(f"{where} = {text!r}: {quantity!r} is not a quantity; write it as {example}") from None
+    if unit == "-":
+        if hasattr(value, "units") and not value.dimensionless:
+            raise ScenarioError(f"{where} = {text!r}: {metric} is dimensionless; give a plain number ({example})")
+        return operator, float(getattr(value, "magnitude", value))
+    if not hasattr(value, "units") or value.unitless:
+        raise ScenarioError(f"{where} = {text!r} has no unit; {metric} is in {unit}, write it as {example}")
+    try:
+        return operator, float(value.to(unit.replace("^", "**")).magnitude)
+    except Exception:
+        raise ScenarioError(f"{where} = {text!r} has the wrong unit: {metric} is in {unit}; "
+                            f"write it as {example}") from None
+
+
+def parse_constraints(table, origin: str) -> tuple[Constraint, ...]:
+    if table is None:
+        return ()
+    if not isinstance(table, dict):
+        raise ScenarioError(f"[constraints] in {origin} must be a table such as pressure_max = \"<= 8 MPa\"")
+    out = []
+    for name, text in table.items():
+        where = f"{origin} [constraints] {name}"
+        check_metric(name, f"{origin} [constraints]")
+        operator, bound = parse_bound(name, text, where)
+        out.append(Constraint(name, operator, bound, text.strip()))
+    return tuple(out)
+
+
+def parse_parameters(base: ParameterSet, table, origin: str) -> tuple[ParameterRange, ...]:
+    """``[parameters]`` min/max ranges (``scale`` optional), checked by the sweep spec's parser."""
+    if not isinstance(table, dict) or not table:
+        raise ScenarioError(f"{origin} has no [parameters]; the search needs at least one "
+                            f"{{ min = ..., max = ... }} range")
+    ranges = []
+    for name, entry in _flatten(table, origin).items():
+        if isinstance(entry, dict) and ("values" in entry or "points" in entry):
+            raise ScenarioError(f"{origin} [parameters] {name}: the optimiser searches a continuous range; "
+                                f"write {{ min = ..., max = ... }} without values or points")
+        ranges.append(parse_range(base, name, entry, origin, "lhs"))
+    return tuple(ranges)
+
+
+def resolve_method(method, n_objectives: int, where: str) -> str:
+    """nsga2 for 2-3 objectives, nsga3 for 4 and more, ga for a single objective."""
+    if method not in METHODS:
+        raise ScenarioError(f"{where} method = {method!r} must be one of {', '.join(METHODS)}")
+    natural = "ga" if n_objectives == 1 else ("nsga2" if n_objectives <= 3 else "nsga3")
+    if method == "auto":
+        return natural
+    if (method == "ga") != (n_objectives == 1):
+        raise ScenarioError(f"{where} method = {method!r} does not fit {n_objectives} objective(s); "
+                            f"use {natural!r} (or \"auto\")")
+    return method
+
+
+def parse_optimize_spec(data: dict, origin: str = "optimize spec", folder: Path | str = ".",
+                        duration: float | None = None) -> OptimizeSpec:
+    """An optimisation spec read from TOML -> :class:`OptimizeSpec` (``duration`` [s] overrides)."""
+    for key in data:
+        if key not in _TABLES:
+            raise _bad_key(key, _TABLES, f"{origin} (top level)")
+    settings = data.get("optimize", {})
+    if not isinstance(settings, dict):
+        raise ScenarioError(f"[optimize] in {origin} must be a table")
+    for key in settings:
+        if key not in _OPTIMIZE_KEYS:
+            raise _bad_key(key, _OPTIMIZE_KEYS, f"{origin} [optimize]")
+    base = _load_base(settings.get("base", "paper"), origin, Path(folder))
+    scenario = parse_scenario(data.get("scenario", {}), origin, duration)
+    parameters = parse_parameters(base, data.get("parameters"), origin)
+    objectives = parse_objectives(data.get("objectives"), origin)
+    constraints = parse_constraints(data.get("constraints"), origin)
+    method = resolve_method(settings.get("method", "auto"), len(objectives), f"{origin} [optimize]")
+    population = _integer(settings.get("population", 40), f"{origin} [optimize] population", 4)
+    generations = _integer(settings.get("generations", 25), f"{origin} [optimize] generations", 1)
+    seed = _integer(settings.get("seed", 1), f"{origin} [optimize] seed", 0)
+    return OptimizeSpec(origin, method, base, parameters, scenario, objectives, constraints, population,
+                        generations, seed)
+
+
+def read_optimize_spec(path, duration: float | None = None, population: int | None = None,
+                       generations: int | None = None) -> OptimizeSpec:
+    """Read and check an optimisation spec file (docs/optimisation.md); ``duration`` [s],
+    ``population`` and ``generations`` override the file's."""
+    path = Path(path)
+    data = read_config(path, f"optimize spec {path}", ScenarioError)
+    _override(data, population, generations)
+    return parse_optimize_spec(data, origin=str(path), folder=path.parent, duration=duration)
+
+
+#: ``alpc optimize paper``: the paper's four parameters over ranges wider than its studies.
+PAPER_SPEC = {
+    "optimize": {"method": "nsga2", "base": "paper", "population": 40, "generations": 25, "seed": 1},
+    "scenario": {"duration": "30 s"},
+    "parameters": {"converter.stroke": {"min": "0.5 m", "max": "1.5 m"},
+                   "converter.area_ratio": {"min": 4, "max": 14},
+                   "hydraulics.orifice_diameter": {"min": "2 mm", "max": "4.5 mm"},
+                   "supply.pressure": {"min": "0.4 MPa", "max": "0.8 MPa"}},
+    "objectives": {"torque_mean": "max", "torque_cycle_variance": "min", "efficiency_load_over_air_exergy": "max"},
+}
+
+
+def paper_spec(duration: float | None = None, population: int | None = None,
+               generations: int | None = None) -> OptimizeSpec:
+    """The built-in ``paper`` problem, optionally smaller or shorter."""
+    import copy
+
+    data = copy.deepcopy(PAPER_SPEC)
+    _override(data, population, generations)
+    return parse_optimize_spec(data, origin="paper", duration=duration)
+
+
+def _override(data: dict, population, generations) -> None:
+    settings = data.setdefault("optimize", {})
+    if isinstance(settings, dict):
+        for key, value in (("population", population), ("generations", generations)):
+            if value is not None:
+                settings[key] = value
