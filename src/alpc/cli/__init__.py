@@ -13,13 +13,13 @@ import argparse
 import sys
 
 from alpc.cli import data, params, simulate, study, sweep
-from alpc.cli import optimize
+from alpc.cli import optimize, sensitivity
 from alpc.errors import AlpcError, SolverError
 
 EXIT_BAD_INPUT, EXIT_SOLVER, EXIT_INTERRUPTED = 2, 3, 130
 
 COMMANDS = (simulate, params, study, sweep, data,
-            optimize)  # the order of `alpc --help`
+            optimize, sensitivity)  # the order of `alpc --help`
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -54,7 +54,7 @@ def cmd_optimize(args) -> int:
         return 0
     from alpc.studies.optimize_report import optimise_to_folder
 
-    command = "alpc optimize " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["optimize"] else f"alpc optimize {args.spec}"
+    command = "alpc " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["optimize"] else f"alpc optimize {args.spec}"
     try:
         outcome = optimise_to_folder(spec, args.out, command, resume=args.resume, workers=workers,
                                      scheduler=args.scheduler, dask_local=dask_local,

@@ -1,0 +1,53 @@
+"""``alpc sensitivity`` on the model: bad input rejected before any run; a small Morris run writes
+its tables and report."""
+from __future__ import annotations
+
+import re
+
+import pandas as pd
+import pytest
+
+from alpc import cli
+
+SPEC = """
+[sensitivity]
+method = "morris"
+samples = 4
+seed = 3
+[scenario]
+duration = "25 s"
+[parameters]
+"converter.area_ratio" = { min = 6, max = 10 }
+"supply.pressure" = { min = "0.5 MPa", max = "0.7 MPa" }
+[metrics]
+names = ["torque_mean", "air_mass_per_cycle"]
+"""
+
+
+@pytest.mark.parametrize("change, message", [
+    (('method = "morris"\nsamples = 4', 'method = "sobol"\nsamples = 6'), r"samples = 6 must be a power of two"),
+    (('"torque_mean"', '"torque_maen"'), r"unknown metric 'torque_maen'; did you mean torque_mean"),
+    (('min = 6', 'min = -6'), r"converter.area_ratio"),
+])
+def test_bad_input_exits_2_one_line_nothing_written(tmp_path, capsys, change, message):
+    """Oracle: the CLI contract (exit 2, one line on stderr, no --out folder)."""
+    spec = tmp_path / "s.toml"
+    spec.write_text(SPEC.replace(*change), encoding="utf-8")
+    assert cli.main(["sensitivity", str(spec), "--out", str(tmp_path / "out"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and re.search(message, err), err
+    assert not (tmp_path / "out").exists()
+
+
+def test_morris_on_the_model_writes_indices_and_report(tmp_path):
+    """Oracle: the sample has trajectories x (D + 1) = 12 runs; indices.csv has one row per metric
+    and parameter with finite mu* >= |mu| (|mean| <= mean of absolutes, exact)."""
+    spec = tmp_path / "s.toml"
+    spec.write_text(SPEC, encoding="utf-8")
+    out = tmp_path / "out"
+    assert cli.main(["sensitivity", str(spec), "--out", str(out), "--no-progress", "--workers", "2"]) == 0
+    assert len(pd.read_csv(out / "sample.csv")) == 12
+    indices = pd.read_csv(out / "indices.csv")
+    assert len(indices) == 4
+    assert (indices["mu_star"] >= indices["mu"].abs() - 1e-12).all()
+    assert (out / "report.html").exists() and (out / "figures" / "torque_mean.png").exists()
