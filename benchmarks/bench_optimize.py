@@ -1,6 +1,6 @@
 """Optimiser cost and quality against a dense grid of the same space, on the model.
 
-    python benchmarks/bench_optimize.py [--points 5] [--population 10] [--generations 8] [--duration 15]
+    python benchmarks/bench_optimize.py [--points 5] [--population 20] [--generations 4] [--duration 15]
 
 Problem: converter.area_ratio 4-14, hydraulics.orifice_diameter 2-4.5 mm, supply.pressure
 0.4-0.8 MPa; maximise torque_mean and efficiency_load_over_air_exergy; ``--duration`` s per design.
@@ -28,7 +28,7 @@ PARAMETERS = {"converter.area_ratio": {"min": 4, "max": 14},
 OBJECTIVES = {"torque_mean": "max", "efficiency_load_over_air_exergy": "max"}
 
 
-def compare(points=5, population=10, generations=8, duration=15.0, workers=None) -> dict:
+def compare(points=5, population=20, generations=4, duration=15.0, workers=None) -> dict:
     from alpc.analysis.design_metrics import column_name
     from alpc.studies.optimize import (ModelEvaluator, Problem, hypervolume, non_dominated, objective_matrix,
                                        optimise)
@@ -76,8 +76,8 @@ def compare(points=5, population=10, generations=8, duration=15.0, workers=None)
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=5)
-    parser.add_argument("--population", type=int, default=10)
-    parser.add_argument("--generations", type=int, default=8)
+    parser.add_argument("--population", type=int, default=20)
+    parser.add_argument("--generations", type=int, default=4)
     parser.add_argument("--duration", type=float, default=15.0)
     parser.add_argument("--workers", type=int, default=None)
     a = parser.parse_args()

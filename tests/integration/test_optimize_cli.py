@@ -137,3 +137,40 @@ def test_resume_after_interrupt_mid_generation_equals_uninterrupted(tmp_path, mo
     a = pd.read_csv(tmp_path / "whole" / "pareto.csv").drop(columns=drop)
     b = pd.read_csv(tmp_path / "cut" / "pareto.csv").drop(columns=drop)
     pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+def test_sigkill_mid_generation_then_resume_equals_uninterrupted(tmp_path):
+    """Oracle: an uninterrupted run of the same spec. The optimiser process is killed with SIGKILL
+    once generation 1's store holds a design but before generation 2 starts; ``--resume`` must give
+    exactly the same evaluations and front (wall time aside)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from alpc.studies.store import read_store
+
+    spec = _write(tmp_path, SPEC)
+    killed = tmp_path / "killed"
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2] / "src"))
+    argv = [sys.executable, "-m", "alpc.cli", "optimize", str(spec), "--out", str(killed), "--no-progress",
+            "--workers", "1"]
+    process = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    gen1, deadline = killed / "generations" / "gen-001", time.monotonic() + 90
+    while time.monotonic() < deadline and process.poll() is None:
+        if (gen1 / "sweep-store.sqlite").exists() and len(read_store(gen1)) >= 1:
+            break
+        time.sleep(0.01)
+    process.send_signal(signal.SIGKILL)
+    process.wait(10)
+    stored = len(read_store(gen1))
+    assert 1 <= stored < 6 and not (killed / "generations" / "gen-002").exists(), process.stderr.read()
+    resumed = subprocess.run(argv + ["--resume"], env=env, capture_output=True, text=True, timeout=180)
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{6 + stored} taken from the store" in resumed.stdout
+    assert cli.main(["optimize", str(spec), "--out", str(tmp_path / "whole"), "--workers", "1", "--no-progress"]) == 0
+    for name in ("evaluations.parquet", "pareto.parquet"):
+        a = pd.read_parquet(killed / name).drop(columns="wall_s")
+        b = pd.read_parquet(tmp_path / "whole" / name).drop(columns="wall_s")
+        pd.testing.assert_frame_equal(a, b, check_exact=True)

@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
@@ -244,6 +245,22 @@ def optimise(problem: Problem, evaluate: Callable, metric_column: Callable[[str]
     return Outcome(problem, table, F, feasible, front, pd.DataFrame(rows), ideal, nadir, chosen)
 
 
+@contextmanager
+def shared_cluster(scheduler=None, dask_local=None):
+    """Yield (scheduler, dask_local) for a run of many sweeps: with ``dask_local`` one local Dask
+    cluster is started here and shared by every sweep (a cluster per generation costs seconds each)."""
+    if not dask_local:
+        yield scheduler, None
+        return
+    from distributed import LocalCluster
+
+    cluster = LocalCluster(n_workers=dask_local, threads_per_worker=1, processes=True, dashboard_address=":0")
+    try:
+        yield cluster.scheduler_address, None
+    finally:
+        cluster.close()
+
+
 # --- the model: each generation is one sweep --------------------------------------------------
 
 def problem_fingerprint(spec) -> str:
@@ -291,7 +308,7 @@ class ModelEvaluator:
 
         folder = self.out / GENERATIONS_DIR / f"gen-{generation:03d}"
         frame = run_designs(self.spec.base, designs, self.spec.scenario, out_dir=folder, resume=self.resume,
-                            progress=self.progress, **self.executor)
+                            progress=self.progress, write_tables=False, **self.executor)
         self.resumed += frame.attrs.get("resumed", 0)
         self.seconds += frame.attrs.get("seconds", 0.0)
         frame["design_id"] = [f"g{generation:03d}-{i}" for i in frame["design_id"]]

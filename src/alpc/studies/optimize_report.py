@@ -326,15 +326,17 @@ def optimise_to_folder(spec, out_dir, command: str, resume: bool = False, worker
     from alpc.io.outputs import staged_output, write_json
     from alpc.io.report import write_report
     from alpc.simulation import simulate
-    from alpc.studies.optimize import ModelEvaluator, Problem, chosen_parameter_set, evaluate_references, optimise
+    from alpc.studies.optimize import (ModelEvaluator, Problem, chosen_parameter_set, evaluate_references, optimise,
+                                       shared_cluster)
     from alpc.version import __version__
 
-    evaluator = ModelEvaluator(spec, out_dir, resume=resume, workers=workers, scheduler=scheduler,
-                               dask_local=dask_local, progress=progress)
-    evaluator.check_out()
-    outcome = optimise(Problem.from_spec(spec), evaluator, metric_column=column_name)
-    executor = dict(workers=workers, scheduler=scheduler, dask_local=dask_local)
-    references = evaluate_references(spec, out_dir, resume, executor, progress)
+    with shared_cluster(scheduler, dask_local) as (scheduler, dask_local):
+        evaluator = ModelEvaluator(spec, out_dir, resume=resume, workers=workers, scheduler=scheduler,
+                                   dask_local=dask_local, progress=progress)
+        evaluator.check_out()
+        outcome = optimise(Problem.from_spec(spec), evaluator, metric_column=column_name)
+        executor = dict(workers=workers, scheduler=scheduler, dask_local=dask_local)
+        references = evaluate_references(spec, out_dir, resume, executor, progress)
     chosen = chosen_parameter_set(spec, outcome, command)
     curves = (simulate(chosen, spec.scenario), simulate(spec.base, spec.scenario))
     outcome.attrs.update(resumed=evaluator.resumed, seconds=evaluator.seconds)

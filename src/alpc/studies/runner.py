@@ -282,7 +282,7 @@ def check_executor(workers=None, scheduler=None, dask_local=None) -> int | None:
 
 def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], scenario: Scenario | None = None,
                 workers: int | None = None, scheduler: str | None = None, dask_local: int | None = None,
-                out_dir=None, resume: bool = False, progress: bool = True):
+                out_dir=None, resume: bool = False, progress: bool = True, write_tables: bool = True):
     """Run ``designs`` (dicts {parameter name: SI float or quantity string}) on ``base`` and return
     one tidy row per design (pandas DataFrame, spec order): design_id, each swept parameter [SI],
     every metric of :data:`alpc.analysis.design_metrics.METRICS`, status ('ok'/'failed'), message, wall_s [s].
@@ -290,8 +290,8 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
     ``workers`` local processes (default: all cores; 1 runs in this process); ``scheduler`` (a
     Dask address) or ``dask_local`` (start a local Dask cluster of that many workers) run on
     Dask instead. ``out_dir``: store every finished row and write sweep.csv, sweep.parquet and
-    sweep.json there; ``resume`` continues the store of an interrupted sweep. ``progress``: a tqdm
-    bar on stderr. Raises ParameterError/ScenarioError before any run for bad input.
+    sweep.json there (``write_tables=False``: the store only); ``resume`` continues the store of an
+    interrupted sweep. ``progress``: a tqdm bar on stderr. Raises ParameterError/ScenarioError before any run for bad input.
     """
     import pandas as pd
 
@@ -341,7 +341,7 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
     frame = pd.DataFrame([rows[d.position] for d in prepared], columns=columns)
     frame.attrs.update(resumed=len(prepared) - len(pending), ran=len(pending),
                        seconds=time.perf_counter() - started)
-    if out_dir is not None:
+    if out_dir is not None and write_tables:
         _write_tables(frame, Path(out_dir), base, scenario, names)
     return frame
 

@@ -135,22 +135,23 @@ def sensitivity_to_folder(spec, out_dir, command: str, resume=False, workers=Non
 
     from alpc.io.outputs import staged_output, write_json
     from alpc.io.report import write_report
-    from alpc.studies.optimize import evaluate_references
+    from alpc.studies.optimize import evaluate_references, shared_cluster
     from alpc.studies.sensitivity import SampleFailure, model_evaluator, run_sensitivity
 
-    evaluate = model_evaluator(spec, out_dir, resume, workers, scheduler, dask_local, progress)
-    try:
-        outcome = run_sensitivity(spec, evaluate, column_name)
-    except SampleFailure as exc:
-        frame = exc.sample
-        with staged_output(out_dir) as stage:
-            frame.to_csv(stage / "sample.csv", index=False)
-            frame[frame["status"] != "ok"].to_csv(stage / "failures.csv", index=False)
-        raise SampleFailure(f"{exc} (in {Path(out_dir) / 'failures.csv'})") from None
-    references = None
-    if paper:
-        references = evaluate_references(spec, out_dir, resume, dict(workers=workers, scheduler=scheduler,
-                                                                     dask_local=dask_local), progress)
+    with shared_cluster(scheduler, dask_local) as (scheduler, dask_local):
+        evaluate = model_evaluator(spec, out_dir, resume, workers, scheduler, dask_local, progress)
+        try:
+            outcome = run_sensitivity(spec, evaluate, column_name)
+        except SampleFailure as exc:
+            frame = exc.sample
+            with staged_output(out_dir) as stage:
+                frame.to_csv(stage / "sample.csv", index=False)
+                frame[frame["status"] != "ok"].to_csv(stage / "failures.csv", index=False)
+            raise SampleFailure(f"{exc} (in {Path(out_dir) / 'failures.csv'})") from None
+        references = None
+        if paper:
+            references = evaluate_references(spec, out_dir, resume, dict(workers=workers, scheduler=scheduler,
+                                                                         dask_local=dask_local), progress)
     with staged_output(out_dir) as stage:
         outcome.indices.to_csv(stage / "indices.csv", index=False)
         outcome.indices.to_parquet(stage / "indices.parquet", index=False)
