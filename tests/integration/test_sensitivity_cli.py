@@ -51,3 +51,32 @@ def test_morris_on_the_model_writes_indices_and_report(tmp_path):
     assert len(indices) == 4
     assert (indices["mu_star"] >= indices["mu"].abs() - 1e-12).all()
     assert (out / "report.html").exists() and (out / "figures" / "torque_mean.png").exists()
+
+
+def test_interrupted_sample_resumes_to_the_same_indices(tmp_path, monkeypatch):
+    """Oracle: an uninterrupted run. A sample stopped by Ctrl-C at its 5th design and resumed must
+    give exactly the same indices, with the 4 stored designs taken from the store."""
+    import tomllib
+
+    from alpc.studies import runner
+    from alpc.studies.sensitivity import parse_sensitivity_spec
+    from alpc.studies.sensitivity_report import sensitivity_to_folder
+
+    spec = parse_sensitivity_spec(tomllib.loads(SPEC), origin="s.toml")
+    whole = sensitivity_to_folder(spec, tmp_path / "whole", "test", workers=1, progress=False)
+    real, calls = runner.evaluate_design, []
+
+    def interrupted(task):
+        calls.append(1)
+        if len(calls) == 5:
+            raise KeyboardInterrupt
+        return real(task)
+
+    monkeypatch.setattr(runner, "evaluate_design", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        sensitivity_to_folder(spec, tmp_path / "cut", "test", workers=1, progress=False)
+    assert not (tmp_path / "cut" / "indices.csv").exists()
+    monkeypatch.setattr(runner, "evaluate_design", real)
+    resumed = sensitivity_to_folder(spec, tmp_path / "cut", "test", workers=1, progress=False, resume=True)
+    assert resumed.sample.attrs["resumed"] == 4
+    pd.testing.assert_frame_equal(whole.indices, resumed.indices, check_exact=True)

@@ -158,3 +158,32 @@ def test_constraint_is_converted_to_the_metric_unit():
     spec = _spec(constraints={"pressure_max": "<= 8000 kPa"})
     assert spec.constraints[0].bound == pytest.approx(8.0, rel=1e-12)
     assert spec.method == "nsga2"
+
+
+def test_nsga3_on_four_objective_dtlz2_reaches_the_unit_sphere():
+    """Oracle: DTLZ2 (Deb et al. 2002) with 4 objectives has its front on the unit sphere
+    sum f_i^2 = 1, f >= 0. NSGA-III (chosen for 4 objectives, population sized to its Das-Dennis
+    directions) must bring the median front radius within 0.03 of 1 and no point inside it."""
+    from alpc.studies.optimize_spec import resolve_method
+
+    m, k = 4, 4
+    ranges = tuple(ParameterRange(f"x{i}", 0.0, 1.0) for i in range(m - 1 + k))
+
+    def dtlz2(generation, designs):
+        X = np.array([[d[f"x{i}"] for i in range(m - 1 + k)] for d in designs])
+        g = ((X[:, m - 1:] - 0.5) ** 2).sum(axis=1)
+        F = np.ones((len(X), m)) * (1.0 + g)[:, None]
+        for j in range(m):
+            F[:, j] *= np.prod(np.cos(X[:, : m - 1 - j] * np.pi / 2), axis=1)
+            if j > 0:
+                F[:, j] *= np.sin(X[:, m - 1 - j] * np.pi / 2)
+        return pd.DataFrame({f"f{j}": F[:, j] for j in range(m)} | {"status": "ok"})
+
+    method = resolve_method("auto", m, "test")
+    assert method == "nsga3"
+    problem = Problem(ranges, tuple(Objective(f"f{j}", "min") for j in range(m)), method=method, population=30,
+                      generations=80, seed=1)
+    outcome = optimise(problem, dtlz2)
+    radius = np.sqrt((outcome.F[outcome.front] ** 2).sum(axis=1))
+    assert abs(np.median(radius) - 1.0) < 0.03
+    assert radius.min() >= 1.0 - 1e-9

@@ -106,3 +106,12 @@ def test_bad_sensitivity_spec_is_one_clear_error(changes, message):
     """Oracle: each bad input named in the issue is an AlpcError naming it (exit 2 in the CLI)."""
     with pytest.raises(AlpcError, match=message):
         parse_sensitivity_spec(_data(**changes), origin="s.toml")
+
+
+def test_second_order_ishigami_interaction():
+    """Oracle: the Ishigami function's only interaction is x1-x3, S13 = ST3 - S3 = 0.2437 (S12 = S23 = 0);
+    each estimate must lie within its 95 % bootstrap interval (N = 1024, seed 1)."""
+    spec = SensitivitySpec("ishigami", "sobol", None, PI_RANGES, None, ("y",), samples=1024, seed=1, second_order=True)
+    s2 = run_sensitivity(spec, ishigami).second_order.set_index(["parameter_1", "parameter_2"])
+    for pair, exact in ((("x1", "x2"), 0.0), (("x1", "x3"), 0.2437), (("x2", "x3"), 0.0)):
+        assert abs(s2.loc[pair, "S2"] - exact) <= s2.loc[pair, "S2_conf"], (pair, s2.loc[pair].to_dict())

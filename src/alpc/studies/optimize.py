@@ -236,7 +236,8 @@ def optimise(problem: Problem, evaluate: Callable, metric_column: Callable[[str]
         so_far = seen[non_dominated(F[seen])] if len(seen) else seen
         row = {"generation": g, "evaluations": int((generation_of <= g).sum()),
                "feasible": len(seen), "front_size": len(so_far),
-               "hypervolume": hypervolume(F[so_far], ideal, nadir)}
+               "hypervolume": hypervolume(F[so_far], ideal, nadir),
+               "reference_point": "(" + ", ".join([f"{REFERENCE:g}"] * n_obj) + ") normalised"}
         for j, o in enumerate(objectives):
             best = F[seen, j].min() if len(seen) else math.nan
             row[f"best_{o.metric}"] = -best if o.direction == "max" else best

@@ -219,7 +219,10 @@ def paper_answers(spec, outcome, references) -> list:
     n = front[col["n"]].to_numpy(float)
     base_dom = reference_dominated("base")
     answers.append(("h3", "Is the area ratio n = 8 on the front?"))
-    answers.append(("p", f"The front's {len(front)} designs span n = {n.min():.3g} to {n.max():.3g} (median "
+    verdict = ("Answer: unknown (the base design has undefined metrics). " if base_dom is None else
+               "Answer: yes, the paper's design is on the front. " if base_dom == 0 else
+               f"Answer: no, the paper's design is dominated by {base_dom} front designs. ")
+    answers.append(("p", verdict + f"The front's {len(front)} designs span n = {n.min():.3g} to {n.max():.3g} (median "
                          f"{np.median(n):.3g}); {int(np.sum(np.abs(n - 8) <= 0.5))} of them have n within 8 +- 0.5. "
                          f"The base design ({_base_text(spec)}) is dominated by "
                          f"{_shown(base_dom)} front designs"
@@ -229,7 +232,10 @@ def paper_answers(spec, outcome, references) -> list:
     p = front[col["p"]].to_numpy(float) / 1e6
     dom65 = reference_dominated("paper choice 0.65 MPa")
     answers.append(("h3", "Where is the input pressure 0.65 MPa?"))
-    answers.append(("p", f"Front designs use {p.min():.3g} to {p.max():.3g} MPa (median {np.median(p):.3g} MPa; "
+    verdict = ("Answer: unknown (undefined metrics). " if dom65 is None else
+               "Answer: the 0.65 MPa design is on the front. " if dom65 == 0 else
+               f"Answer: the 0.65 MPa design is off the front (dominated by {dom65} front designs). ")
+    answers.append(("p", verdict + f"Front designs use {p.min():.3g} to {p.max():.3g} MPa (median {np.median(p):.3g} MPa; "
                          f"{int(np.sum(np.abs(p - 0.65) <= 0.025))} within 0.65 +- 0.025 MPa); the knee design uses "
                          f"{table.iloc[outcome.chosen][col['p']] / 1e6:.3g} MPa. The paper's design at 0.65 MPa is "
                          f"dominated by {_shown(dom65)} front designs. Along the front, pressure "
@@ -243,8 +249,18 @@ def paper_answers(spec, outcome, references) -> list:
         trend = (f" One at a time (2.5 / 3 / 3.5 mm, the rest at the paper's values): mean torque "
                  f"{' / '.join(fmt(r[torque]) for r in one)} N m, torque variance per cycle "
                  f"{' / '.join(fmt(r[var]) for r in one)} (N m)^2, efficiency {' / '.join(fmt(r[eff]) for r in one)}.")
+    rho = {"mean torque": _spearman(R, ok[torque].to_numpy(float)),
+           "torque variance": -_spearman(R, ok[var].to_numpy(float)),
+           "efficiency": _spearman(R, ok[eff].to_numpy(float))}  # sign: > 0 is better
+    worse = [k for k, v in rho.items() if v < 0]
+    at_limit = np.mean(Rf >= 4.4)
+    verdict = ("Answer: yes, every objective improves with it and most of the front sits at the limit. "
+               if not worse and at_limit > 0.5 else
+               f"Answer: no, a bigger orifice worsens the {' and the '.join(worse)}. " if worse else
+               f"Answer: not always: every objective improves with it on average, but only {at_limit:.0%} of the "
+               f"front sits at the 4.5 mm limit. ")
     answers.append(("h3", "Is a bigger orifice always better?"))
-    answers.append(("p", f"Over all {len(ok)} feasible designs the orifice correlates with mean torque at rho = "
+    answers.append(("p", verdict + f"Over all {len(ok)} feasible designs the orifice correlates with mean torque at rho = "
                          f"{_spearman(R, ok[torque].to_numpy(float)):+.2f}, with torque variance at rho = "
                          f"{_spearman(R, ok[var].to_numpy(float)):+.2f} and with efficiency at rho = "
                          f"{_spearman(R, ok[eff].to_numpy(float)):+.2f}. The front uses {Rf.min():.3g} to {Rf.max():.3g} mm "
@@ -254,14 +270,19 @@ def paper_answers(spec, outcome, references) -> list:
     L = front[col["L"]].to_numpy(float)
     Lall = ok[col["L"]].to_numpy(float)
     one = [ref.loc[k] for k in one_at_a_time_labels(spec, "stroke") if k in ref.index]
-    cost = ""
+    cost, verdict = "", ""
     if _complete(one, (torque, air, eff)):
+        gain, spent = one[2][torque] / one[0][torque] - 1, one[2][air] / one[0][air] - 1
+        verdict = (f"Answer: hardly: one at a time, 0.7 -> 1.1 m gives {gain:+.1%} mean torque for {spent:+.1%} air "
+                   f"per cycle. " if abs(gain) < 0.02 else
+                   f"Answer: it pays {gain:+.1%} mean torque for {spent:+.1%} air per cycle (0.7 -> 1.1 m, one at a "
+                   f"time). ")
         cost = (f" One at a time (0.7 / 0.9 / 1.1 m): mean torque {' / '.join(fmt(r[torque]) for r in one)} N m "
                 f"({(one[2][torque] / one[0][torque] - 1):+.1%} from 0.7 to 1.1 m) for air per cycle "
                 f"{' / '.join(fmt(r[air] * 1e3) for r in one)} g ({(one[2][air] / one[0][air] - 1):+.1%}), "
                 f"efficiency {' / '.join(fmt(r[eff]) for r in one)}.")
     answers.append(("h3", "Does a longer stroke pay, and at what cost in air per cycle?"))
-    answers.append(("p", f"Over all feasible designs the stroke correlates with mean torque at rho = "
+    answers.append(("p", verdict + f"Over all feasible designs the stroke correlates with mean torque at rho = "
                          f"{_spearman(Lall, ok[torque].to_numpy(float)):+.2f}, with air per cycle at rho = "
                          f"{_spearman(Lall, ok[air].to_numpy(float)):+.2f} and with efficiency at rho = "
                          f"{_spearman(Lall, ok[eff].to_numpy(float)):+.2f}. The front uses L = {L.min():.3g} to "

@@ -12,6 +12,13 @@ from alpc.io.report import fmt
 MATTERS = 0.05  # a parameter "matters" for a metric when its total index is at least this
 
 
+def _quantity(name: str, value: float) -> str:
+    from alpc.parameters import SPECS_BY_NAME
+    from alpc.parameters.units import format_quantity
+
+    return format_quantity(float(value), SPECS_BY_NAME[name]) if name in SPECS_BY_NAME else fmt(value)
+
+
 def plot_bars(spec, indices, metric: str):
     """S1 and ST (Sobol') or mu* (Morris) per parameter with their 95 % bootstrap intervals."""
     from alpc.io.figures import pyplot
@@ -68,8 +75,8 @@ def report_blocks(outcome, command: str, references=None) -> list:
     blocks = [("h1", f"alpc sensitivity: {spec.origin}"),
               ("p", f"alpc {__version__}; `{command}`. {what}; seed {spec.seed}; base set '{spec.base.name}', "
                     f"{spec.scenario.duration:g} s simulated per design. Parameters: "
-                    + "; ".join(f"{r.name} in [{fmt(r.low)}, {fmt(r.high)}] SI{' (log)' if r.scale == 'log' else ''}"
-                                for r in spec.parameters) + ".")]
+                    + "; ".join(f"{r.name} in [{_quantity(r.name, r.low)}, {_quantity(r.name, r.high)}]"
+                                f"{' (log-uniform)' if r.scale == 'log' else ''}" for r in spec.parameters) + ".")]
     for note in outcome.warnings:
         blocks.append(("warn", note))
     key = "ST" if spec.method == "sobol" else "mu_star"
