@@ -119,11 +119,11 @@ def test_resume_after_interrupt_mid_generation_equals_uninterrupted(tmp_path, mo
     def interrupted(task):
         calls.append(1)
         if len(calls) == 9:
-            raise KeyboardInterrupt
+            raise KeyboardInterrupt("interrupted by the test")
         return real(task)
 
     monkeypatch.setattr(runner, "evaluate_design", interrupted)
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(KeyboardInterrupt, match="interrupted by the test"):
         optimise_to_folder(spec, tmp_path / "cut", "test", workers=1, progress=False)
     assert not (tmp_path / "cut" / "evaluations.csv").exists()
     monkeypatch.setattr(runner, "evaluate_design", real)

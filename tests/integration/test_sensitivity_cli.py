@@ -69,11 +69,11 @@ def test_interrupted_sample_resumes_to_the_same_indices(tmp_path, monkeypatch):
     def interrupted(task):
         calls.append(1)
         if len(calls) == 5:
-            raise KeyboardInterrupt
+            raise KeyboardInterrupt("interrupted by the test")
         return real(task)
 
     monkeypatch.setattr(runner, "evaluate_design", interrupted)
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(KeyboardInterrupt, match="interrupted by the test"):
         sensitivity_to_folder(spec, tmp_path / "cut", "test", workers=1, progress=False)
     assert not (tmp_path / "cut" / "indices.csv").exists()
     monkeypatch.setattr(runner, "evaluate_design", real)
