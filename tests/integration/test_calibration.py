@@ -121,7 +121,8 @@ def test_free_parameter_checks():
 def test_calibrate_demo_example(tmp_path):
     """Oracle: the shipped SYNTHETIC record was made with load.damping 0.0095 N m s/rad,
     C_d 0.58, Coulomb 120 N (data/README.md). Tolerance: 0.5 % for the damping and C_d,
-    3 % for Coulomb friction, the weakest direction (observed 0.02 %, 0.06 %, 1.6 %)."""
+    3 % for Coulomb friction, the weakest direction (observed 0.02 %, 0.05 %, 1.4 % with the
+    entrained-air law and the record regenerated with it; 0.02 %, 0.06 %, 1.6 % before)."""
     module = runpy.run_path(str(EXAMPLES / "calibrate_demo.py"))
     rows, cal = module["main"](tmp_path)
     tolerance = {"load.damping": 0.005, "hydraulics.orifice_discharge_coefficient": 0.005, "friction.coulomb": 0.03}

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from alpc.model.derived import derived_quantities
-from alpc.physics.hydraulics import guarded_bulk_modulus
+from alpc.physics.hydraulics import entrained_air_compression, guarded_bulk_modulus
 
 
 @pytest.fixture(scope="module")
@@ -17,6 +17,15 @@ def makeup_run():
     from alpc.simulation import simulate
 
     return simulate(load_parameter_set("paper").with_values({"line.makeup_valve": True}), duration=20.0)
+
+
+@pytest.fixture(scope="module")
+def guard_run():
+    """The paper set with the older cavitation guard instead of the entrained-air law."""
+    from alpc.parameters import load_parameter_set
+    from alpc.simulation import simulate
+
+    return simulate(load_parameter_set("paper").with_values({"hydraulics.cavitation_model": "guard"}), duration=20.0)
 
 
 def _air_masses(run):
@@ -52,49 +61,76 @@ def test_first_law_per_chamber(which, request):
         assert abs(internal - run.quadratures[f"net_energy_in_{i}"]) < 1e-4 * scale
 
 
-def _compression_volume(run):
-    """sum over oil nodes of integral V/beta(p) dp, from the stored states. For the chambers
+def _guard_compression(pset, nodes, p_line):
+    """sum over oil nodes of integral V/beta(p) dp for the older guard law. For the chambers
     (V varies) by the trapezoid rule in p; for the line (V constant) exactly, as
     V_u * (G(p_end) - G(p_0)) with G(p) = integral dp/beta(p), because the guarded bulk modulus
     varies too fast near vacuum for 1 ms samples to follow."""
     from scipy.integrate import quad
 
-    pset = run.parameters
-    d = derived_quantities(pset)
     beta, pg = pset["hydraulics.bulk_modulus"], pset["hydraulics.cavitation_pressure"]
     patm, floor = pset["ambient.pressure"], pset["hydraulics.bulk_modulus_floor"]
     def bulk(p):
         return np.vectorize(guarded_bulk_modulus.py_func)(p, beta, pg, patm, floor)
-    x, L = run["piston_position"], pset["converter.stroke"]
-    nodes = {
-        "oil_pressure_A1": d["V_h0"] + d["A_h"] * x, "oil_pressure_B1": d["V_h0"] + d["A_h"] * x,
-        "oil_pressure_A2": d["V_h0"] + d["A_h"] * (L - x), "oil_pressure_B2": d["V_h0"] + d["A_h"] * (L - x),
-    }
-    p_start, p_end = run["delivery_pressure"][0], run["delivery_pressure"][-1]
+    p_start, p_end = p_line[0], p_line[-1]
     lo, hi = sorted((p_start, p_end))
     kinks = [k for k in (pg, -patm) if lo < k < hi] or None
-    total = np.sign(p_end - p_start) * pset["line.volume"] * quad(lambda p: 1.0 / bulk(p), lo, hi, points=kinks)[0]
-    for name, V in nodes.items():
-        p = run[name]
+    line = np.sign(p_end - p_start) * pset["line.volume"] * quad(lambda p: 1.0 / bulk(p), lo, hi, points=kinks)[0]
+    chambers = 0.0
+    for p, V in nodes:
         c = V / bulk(p)
-        total += np.sum(0.5 * (c[1:] + c[:-1]) * np.diff(p))
-    return total
+        chambers += np.sum(0.5 * (c[1:] + c[:-1]) * np.diff(p))
+    return line, chambers
 
 
-@pytest.mark.parametrize("which", ["paper_run", "experiment_run", "makeup_run"])
+def _entrained_air_compression(pset, nodes, p_line):
+    """sum over oil nodes of integral V dG(p), G(p) = integral dp/E(p) of the entrained-air law in
+    closed form (entrained_air_compression). For the line (V constant) exactly V_u (G(p_end) - G(p_0));
+    for the chambers by the trapezoid rule in G (V is smooth, G is what varies fast near p_v)."""
+    args = (pset["hydraulics.bulk_modulus"], pset["hydraulics.entrained_air_fraction"],
+            pset["hydraulics.air_polytropic_index"], pset["ambient.pressure"], pset["hydraulics.vapour_pressure"])
+    G_line = entrained_air_compression(np.array([p_line[0], p_line[-1]]), *args)
+    line = pset["line.volume"] * (G_line[1] - G_line[0])
+    chambers = 0.0
+    for p, V in nodes:
+        chambers += np.sum(0.5 * (V[1:] + V[:-1]) * np.diff(entrained_air_compression(p, *args)))
+    return line, chambers
+
+
+def _compression_volume(run):
+    """Oil volume taken up by compressing the oil in the line and in the four chambers [m^3], from
+    the stored states and the run's own bulk-modulus law."""
+    pset = run.parameters
+    d = derived_quantities(pset)
+    x, L = run["piston_position"], pset["converter.stroke"]
+    nodes = [(run["oil_pressure_A1"], d["V_h0"] + d["A_h"] * x), (run["oil_pressure_B1"], d["V_h0"] + d["A_h"] * x),
+             (run["oil_pressure_A2"], d["V_h0"] + d["A_h"] * (L - x)),
+             (run["oil_pressure_B2"], d["V_h0"] + d["A_h"] * (L - x))]
+    if pset["hydraulics.cavitation_model"] == "guard":
+        return _guard_compression(pset, nodes, run["delivery_pressure"])
+    return _entrained_air_compression(pset, nodes, run["delivery_pressure"])
+
+
+@pytest.mark.parametrize("which", ["paper_run", "experiment_run", "makeup_run", "guard_run"])
 def test_oil_volume_balance(which, request):
     """Oil drawn from the tank = motor (incl. leakage) + relief + accumulator + compression of the
     oil in the chambers and line + change of the chambers' geometric volume (zero for the
-    symmetric convertor); compression from the stored pressures. Tol 1e-3 of the drawn volume.
-    Also: oil delivered into the line = motor + relief + accumulator + line compression."""
+    symmetric convertor); compression from the stored pressures through the run's own
+    bulk-modulus law (entrained air, or the older guard in guard_run). Tol 1e-4 of the drawn volume
+    (errors seen <= 8e-6; the chambers' compression term is 1.1e-2 of it with entrained air, 4.6e-3
+    with the guard, so either law in place of the other fails).
+    Also: oil delivered into the line = motor + relief + accumulator + line compression; tol 1e-5
+    of the drawn volume (errors seen <= 7e-7; the line's compression term is 2e-4)."""
     run = request.getfixturevalue(which)
     q = run.quadratures
     acc = run["accumulator_oil_volume"][-1]
-    compression = _compression_volume(run)
+    line, chambers = _compression_volume(run)
     drawn = q["sucked_oil_volume"] + q["makeup_oil_volume"]
     assert drawn > 1e-3
-    balance = drawn - q["motor_oil_volume"] - q["relief_oil_volume"] - acc - compression
-    assert abs(balance) < 1e-3 * drawn
+    balance = drawn - q["motor_oil_volume"] - q["relief_oil_volume"] - acc - line - chambers
+    assert abs(balance) < 1e-4 * drawn
+    into_line = q["delivered_oil_volume"] + q["makeup_oil_volume"]
+    assert abs(into_line - q["motor_oil_volume"] - q["relief_oil_volume"] - acc - line) < 1e-5 * drawn
     assert q["motor_leakage_volume"] > 0
     assert q["relief_oil_volume"] >= 0
 

@@ -86,7 +86,10 @@ def test_valve_switches_at_stroke_ends_and_alternates(paper_run):
     assert len(changes) == len(paper_run.reversal_times)
     assert np.all(direction[changes] == -direction[changes + 1])
     assert paper_run["motor_speed"].min() > -1e-5  # at rest at t = 0 only round-off below zero
-    assert paper_run["motor_speed"][paper_run.t > 0.1].min() > 10.0
+    # never backwards, and never stalled: at each reversal the speed dips to about 6.6 rad/s with
+    # the entrained-air law (35.6 rad/s with the older guard), while the line and the new delivery
+    # chambers are recompressed through the air's compliance (docs/theory/hydraulic_chamber.md#effect-on-the-published-numbers)
+    assert paper_run["motor_speed"][paper_run.t > 0.1].min() > 1.0
     strokes = np.diff(paper_run.reversal_times)[2:]
     assert np.ptp(strokes) < 1e-3 * strokes.mean()
     # docs/theory/directional_valve.md#validity-range-and-limitations: the piston bottoms out during the dead time, but the stop penetration stays well under 1 mm

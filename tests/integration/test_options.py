@@ -94,12 +94,14 @@ def test_a_rod_thicker_than_the_bore_is_refused():
 
 
 def test_makeup_valve_stops_line_cavitation():
-    """docs/theory/line_and_accumulator.md#make-up-valve: without a make-up valve the motor's inertia pulls the line below vacuum at
-    every reversal (about -0.11 MPa gauge, near vacuum); the make-up check valve from the tank
-    holds it at the drop the open valve needs to pass what the motor draws (order 0.05 MPa for
-    about 20 L/min through 8 mm), so the line stays above -0.06 MPa, and that oil comes from the tank."""
+    """docs/theory/line_and_accumulator.md#make-up-valve: without a make-up valve the motor's inertia pulls the line close to
+    vacuum at every reversal (about -0.085 MPa gauge, 16 kPa absolute, where the entrained air has
+    expanded to about 3 % of the line volume; -0.115 MPa gauge, below vacuum, with the older
+    guard); the make-up check valve from the tank holds it at the drop the open valve needs to
+    pass what the motor draws (order 0.05 MPa for about 20 L/min through 8 mm), so the line stays
+    above -0.06 MPa, and that oil comes from the tank."""
     plain = simulate("paper", duration=15.0)
     makeup = simulate(PAPER.with_values({"line.makeup_valve": True}), duration=15.0)
-    assert plain["delivery_pressure"].min() < -0.1e6
+    assert plain["delivery_pressure"].min() < -0.08e6
     assert makeup["delivery_pressure"].min() > -0.06e6
     assert makeup.quadratures["makeup_oil_volume"] > 0 and plain.quadratures["makeup_oil_volume"] == 0

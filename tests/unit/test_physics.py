@@ -7,7 +7,9 @@ from scipy.integrate import solve_ivp
 
 from alpc.physics.friction import penalty_end_stops, stribeck_tanh_friction
 from alpc.physics.gas import critical_pressure_ratio, restriction_mass_flow
-from alpc.physics.hydraulics import check_valve_flow, guarded_bulk_modulus, orifice_flow
+from alpc.physics import hydraulics
+from alpc.physics.hydraulics import (check_valve_flow, entrained_air_bulk_modulus, entrained_air_compression,
+                                     guarded_bulk_modulus, orifice_flow)
 from alpc.physics.smooth import smoothstep, softplus
 
 KAPPA, R_AIR, R_LAM = 1.4, 287.0, 0.999
@@ -83,6 +85,95 @@ def test_bulk_modulus_guard_is_continuous_and_bounded():
     assert g(-2 * patm, beta, pg, patm, floor) == pytest.approx(floor * beta)
     mid = 0.5 * (pg - patm)
     assert g(mid, beta, pg, patm, floor) == pytest.approx(beta * (floor + (1 - floor) * 0.5))
+
+
+E_L, ALPHA, P_ATM = 7e8, 0.005, 101325.0
+
+
+def _simscape_mixture(p, E_l, alpha, n, p_a):
+    """Simscape Hydraulic Fluid block, as published: E = E_l (1 + a (p_a/(p_a+p))^(1/n)) /
+    (1 + a p_a^(1/n) E_l / (n (p_a+p)^((n+1)/n))), p gauge."""
+    return E_l * (1 + alpha * (p_a / (p_a + p)) ** (1 / n)) / \
+        (1 + alpha * p_a ** (1 / n) * E_l / (n * (p_a + p) ** ((n + 1) / n)))
+
+
+@pytest.mark.parametrize("n", [1.0, 1.4])
+def test_entrained_air_law_is_simscapes_mixture_law(n):
+    """Oracle: the Simscape Hydraulic Fluid mixture law in its published form
+    (docs/theory/hydraulic_chamber.md#entrained-air-cavitation-model); with p_v = 0 it must agree to
+    1e-12 relative from 1 kPa absolute to 100 MPa; with p_v > 0 it is that law with the air's
+    pressure counted from p_v (p_a -> p_a - p_v at the same absolute pressure), again 1e-12.
+    The compiled function must equal its Python source to 1e-14."""
+    for p in (-P_ATM + 1e3, -5e4, 0.0, 2e5, 1.3e6, 1e8):
+        E = entrained_air_bulk_modulus.py_func(p, E_L, ALPHA, n, P_ATM, 0.0)
+        assert E == pytest.approx(_simscape_mixture(p, E_L, ALPHA, n, P_ATM), rel=1e-12)
+        p_v = 500.0
+        E_v = entrained_air_bulk_modulus.py_func(p, E_L, ALPHA, n, P_ATM, p_v)
+        assert E_v == pytest.approx(_simscape_mixture(p, E_L, ALPHA, n, P_ATM - p_v), rel=1e-12)
+        assert entrained_air_bulk_modulus(p, E_L, ALPHA, n, P_ATM, p_v) == pytest.approx(E_v, rel=1e-14)
+
+
+@pytest.mark.parametrize("n, p_v", [(1.0, 0.0), (1.0, 1e3), (1.4, 1e3)])
+def test_entrained_air_law_limits_and_monotone(n, p_v):
+    """Oracles: the law's own limits (docs/theory/hydraulic_chamber.md#entrained-air-cavitation-model).
+    High pressure: E -> E_l, with 1 - E/E_l between 0 and the formula's own correction g E_l/(n q)
+    (g the gas fraction, q = p_abs - p_v). Near p_v: E ~ n q, with E/(n q) - 1 between 0 and
+    s/alpha, s = (q/q0)^(1/n) (from E = E_l n q (s + a)/(n q s + a E_l)). E is strictly increasing
+    in p above p_v (checked on 2000 log-spaced pressures), and 0 at and below p_v, reached
+    continuously (E < 2n 1e-3 Pa at 1e-3 Pa above p_v)."""
+    E = lambda p: entrained_air_bulk_modulus.py_func(p, E_L, ALPHA, n, P_ATM, p_v)
+    q0 = P_ATM - p_v
+    for p in (5e6, 2e7, 1e8):
+        q = p + q0
+        g = ALPHA * (q0 / q) ** (1 / n)
+        assert 0.0 < 1.0 - E(p) / E_L <= g * E_L / (n * q)
+    assert 1.0 - E(1e8) / E_L < 2e-4  # within 0.02 % of E_l at 100 MPa
+    for q in (1.0, 100.0, 1e3):  # from 1 Pa: q - q0 + q0 rounds q by 1.5e-11 Pa
+        s = (q / q0) ** (1 / n)
+        ratio = E(q - q0) / (n * q)
+        assert 0.0 <= ratio - 1.0 <= s / ALPHA
+    q = np.logspace(-3, 8, 2000)
+    values = np.array([E(x - q0) for x in q])
+    assert np.all(values > 0.0) and np.all(np.diff(values) > 0.0)
+    assert E(-q0) == 0.0 and E(-q0 - 1e4) == 0.0 and E(-q0 + 1e-3) < 2e-3 * n
+
+
+def test_entrained_air_compression_closed_form_and_derivative():
+    """Oracles: (1) for n = 1 the integral of 1/E in closed form,
+    G = (p - a q0 ln((q + a q0)/(q0 (1 + a))))/E_l - ln((1 + a q0/q)/(1 + a)), q = p + q0,
+    q0 = p_atm - p_v, tol 1e-12 relative (+1e-16 absolute); (2) for n = 1.4, adaptive quadrature (scipy quad) of
+    1/E from the law itself, tol 1e-10 relative; (3) dG/dp = 1/E by central differences (step
+    1e-4 of q), tol 1e-6 relative; G(0) = 0 exactly; below p_v it refuses."""
+    from scipy.integrate import quad
+
+    p_v = 1e3
+    q0 = P_ATM - p_v
+    p = np.array([-9.9e4, -5e4, -1e3, 0.0, 4e5, 1.6e6, 2e7])
+    G = entrained_air_compression(p, E_L, ALPHA, 1.0, P_ATM, p_v)
+    q = p + q0
+    closed = ((p - ALPHA * q0 * np.log((q + ALPHA * q0) / (q0 * (1 + ALPHA)))) / E_L
+              - np.log((1 + ALPHA * q0 / q) / (1 + ALPHA)))
+    np.testing.assert_allclose(G, closed, rtol=1e-12, atol=1e-16)  # atol: round-off of the closed form at p = 0
+    assert entrained_air_compression(0.0, E_L, ALPHA, 1.4, P_ATM, p_v) == 0.0
+    E = lambda x: entrained_air_bulk_modulus.py_func(x, E_L, ALPHA, 1.4, P_ATM, p_v)
+    for x in p:
+        expected = quad(lambda y: 1.0 / E(y), 0.0, x, epsabs=0.0, epsrel=1e-13, limit=200)[0]
+        assert entrained_air_compression(x, E_L, ALPHA, 1.4, P_ATM, p_v) == pytest.approx(expected, rel=1e-10)
+        h = 1e-4 * (x + q0)
+        slope = (entrained_air_compression(x + h, E_L, ALPHA, 1.4, P_ATM, p_v)
+                 - entrained_air_compression(x - h, E_L, ALPHA, 1.4, P_ATM, p_v)) / (2 * h)
+        assert slope == pytest.approx(1.0 / E(x), rel=1e-6)
+    with pytest.raises(ValueError, match="above the vapour pressure"):
+        entrained_air_compression(-q0, E_L, ALPHA, 1.0, P_ATM, p_v)
+
+
+def test_hydraulics_doctests():
+    """Oracle: the worked numbers in alpc.physics.hydraulics' docstrings (E at 0 gauge with 0.5 %
+    air = E_l (1 + a)/(1 + a E_l/p_atm) = 19.79 MPa; G(1 MPa) = 0.005954)."""
+    import doctest
+
+    result = doctest.testmod(hydraulics, verbose=False)
+    assert result.attempted >= 3 and result.failed == 0
 
 
 def test_friction_and_end_stops():

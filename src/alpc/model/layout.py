@@ -114,6 +114,7 @@ PARAMETERS = (
     "A_p1", "A_p2", "A_h1", "A_h2", "F_g", "reg_on", "S_reg", "V_sup",
     "F_s", "F_c", "C_visc", "v_s", "v_c", "k_st", "c_st",
     "A_R", "A_s", "C_d", "beta", "rho", "p_guard", "beta_floor",
+    "cav_air", "alpha_air", "n_air", "p_vap",  # entrained-air cavitation model (hydraulic_chamber.md)
     "p_cr_d", "p_cr_s", "dp_open", "dp_lam", "leak_frac", "V_u",
     "D_m", "C_im", "C_em", "T_sm", "T_cm", "w_s", "w_c",
     "J", "B", "G", "T_L",

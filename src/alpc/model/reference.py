@@ -98,6 +98,9 @@ def derive_constants(pset) -> SimpleNamespace:
     c.C_d, c.rho = g("hydraulics.orifice_discharge_coefficient"), g("hydraulics.oil_density")
     c.beta_e, c.p_g = g("hydraulics.bulk_modulus"), g("hydraulics.cavitation_pressure")
     c.beta_floor = g("hydraulics.bulk_modulus_floor")
+    c.cavitation_model = g("hydraulics.cavitation_model")
+    c.alpha_air, c.n_air = g("hydraulics.entrained_air_fraction"), g("hydraulics.air_polytropic_index")
+    c.p_v = g("hydraulics.vapour_pressure")
     c.p_cr_d = g("check_valve.cracking_pressure_delivery")
     c.p_cr_s = g("check_valve.cracking_pressure_suction")
     c.dp_open, c.dp_lam = g("check_valve.opening_pressure_band"), g("check_valve.laminar_pressure")
@@ -199,7 +202,26 @@ def check_valve_flow(dp: float, A_max: float, p_cr: float, c) -> float:
 
 
 def bulk_modulus(p: float, c) -> float:
-    """Oil bulk modulus with the cavitation guard, p gauge (docs/theory/hydraulic_chamber.md#cavitation-guard)."""
+    """Oil bulk modulus [Pa] at gauge pressure p, by hydraulics.cavitation_model."""
+    if c.cavitation_model == "entrained_air":
+        return entrained_air_bulk_modulus(p, c)
+    return guarded_bulk_modulus(p, c)
+
+
+def entrained_air_bulk_modulus(p: float, c) -> float:
+    """Liquid with entrained air, Simscape's mixture law with the air's pressure counted from the
+    vapour pressure (docs/theory/hydraulic_chamber.md#entrained-air-cavitation-model)."""
+    p_air_atm = c.p_atm - c.p_v            # pressure of the bubbles' air at 0 gauge
+    # The bubbles hold oil vapour at p_v, so their air is at p_abs - p_v. max(.., 1e-6 Pa) only
+    # guards non-physical trial states at or below p_v (never an accepted one): E is ~n*1e-6 Pa there.
+    p_air = max(p + c.p_atm - c.p_v, 1e-6)
+    gas_per_liquid = c.alpha_air * (p_air_atm / p_air) ** (1.0 / c.n_air)
+    air_softening = c.alpha_air * p_air_atm ** (1.0 / c.n_air) * c.beta_e / (c.n_air * p_air ** ((c.n_air + 1.0) / c.n_air))
+    return c.beta_e * (1.0 + gas_per_liquid) / (1.0 + air_softening)
+
+
+def guarded_bulk_modulus(p: float, c) -> float:
+    """Oil bulk modulus with the older cavitation guard, p gauge (docs/theory/hydraulic_chamber.md#cavitation-guard)."""
     if p >= c.p_g:
         return c.beta_e
     frac = min(1.0, max(0.0, (p + c.p_atm) / (c.p_g + c.p_atm)))  # 1 at p_g, 0 at absolute zero

@@ -13,7 +13,7 @@ from numba import njit
 from alpc.model import layout as L
 from alpc.physics.friction import penalty_end_stops, stribeck_tanh_friction
 from alpc.physics.gas import restriction_mass_flow
-from alpc.physics.hydraulics import check_valve_flow, guarded_bulk_modulus
+from alpc.physics.hydraulics import check_valve_flow, entrained_air_bulk_modulus, guarded_bulk_modulus
 from alpc.physics.smooth import smoothstep, softplus
 
 
@@ -89,6 +89,15 @@ def _accumulator(V_ao, P):
 
 
 @njit(cache=True)
+def _oil_bulk_modulus(p, P):
+    """Bulk modulus [Pa] of the oil at gauge pressure p: the entrained-air mixture law or the older
+    guard, by hydraulics.cavitation_model (docs/theory/hydraulic_chamber.md#entrained-air-cavitation-model)."""
+    if P[L.K_CAV_AIR] > 0.5:
+        return entrained_air_bulk_modulus(p, P[L.K_BETA], P[L.K_ALPHA_AIR], P[L.K_N_AIR], P[L.K_P_ATM], P[L.K_P_VAP])
+    return guarded_bulk_modulus(p, P[L.K_BETA], P[L.K_P_GUARD], P[L.K_P_ATM], P[L.K_BETA_FLOOR])
+
+
+@njit(cache=True)
 def evaluate(t, y, P, dy, qd, sig):
     """Fill ``dy`` (state derivatives), ``qd`` (quadrature rates) and ``sig`` (derived signals).
 
@@ -115,7 +124,6 @@ def evaluate(t, y, P, dy, qd, sig):
     dp2, dT2, mdot2, E2, H2, m2 = _air_chamber(q_sup2, q_atm2, P[L.K_T_S], P[L.K_T_A], p2, T2, V2, -A_p2 * u, P)
 
     # --- hydraulic chambers: A1, B1 grow with x; A2, B2 shrink (docs/theory/index.md#coordinates-and-signs)
-    beta, p_g, p_floor = P[L.K_BETA], P[L.K_P_GUARD], P[L.K_BETA_FLOOR]
     C_d, rho, dp_open, dp_lam, leak = P[L.K_C_D], P[L.K_RHO], P[L.K_DP_OPEN], P[L.K_DP_LAM], P[L.K_LEAK_FRAC]
     V_h0 = P[L.K_V_H0]
     delivery = 0.0
@@ -130,7 +138,7 @@ def evaluate(t, y, P, dy, qd, sig):
         dVj = A_h * u if grows else -A_h * u
         q_in = check_valve_flow(-pj, P[L.K_A_S], P[L.K_P_CR_S], C_d, rho, dp_open, dp_lam, leak)
         q_out = check_valve_flow(pj - pu, P[L.K_A_R], P[L.K_P_CR_D], C_d, rho, dp_open, dp_lam, leak)
-        dy[L.PA1 + j] = guarded_bulk_modulus(pj, beta, p_g, p_atm, p_floor) / Vj * (q_in - q_out - dVj)
+        dy[L.PA1 + j] = _oil_bulk_modulus(pj, P) / Vj * (q_in - q_out - dVj)
         sig[L.O_SUCTION_FLOW_A1 + j] = q_in
         sig[L.O_DELIVERY_FLOW_A1 + j] = q_out
         delivery += q_out
@@ -157,7 +165,7 @@ def evaluate(t, y, P, dy, qd, sig):
         q_mk = check_valve_flow(-pu, P[L.K_A_MK], P[L.K_P_CR_S], C_d, rho, dp_open, dp_lam, leak)
     p_gas = _accumulator(y[L.VACC], P) if P[L.K_ACC_ON] > 0.5 else 0.0
     q_acc = P[L.K_ACC_ON] * P[L.K_G_A] * (pu - p_gas)
-    dy[L.PU] = guarded_bulk_modulus(pu, beta, p_g, p_atm, p_floor) / P[L.K_V_U] * (delivery + q_mk - q_motor - q_rv - q_acc)
+    dy[L.PU] = _oil_bulk_modulus(pu, P) / P[L.K_V_U] * (delivery + q_mk - q_motor - q_rv - q_acc)
     dy[L.VACC] = q_acc
     w_c = P[L.K_W_C]
     T_fm = stribeck_tanh_friction(w, P[L.K_T_SM], P[L.K_T_CM], 0.0, P[L.K_W_S], w_c)

@@ -214,6 +214,9 @@ def _validate(pset: ParameterSet) -> None:
     if values["valve.switch_margin"] >= 0.5 * values["converter.stroke"]:
         fail("valve.switch_margin", f"must be less than half of converter.stroke = "
                                     f"{pset.quantity_text('converter.stroke')}")
+    if values["hydraulics.vapour_pressure"] >= values["ambient.pressure"]:
+        fail("hydraulics.vapour_pressure", f"must be below ambient.pressure = {pset.quantity_text('ambient.pressure')}"
+                                           " (the entrained air is measured from it)")
     if values["converter.area_ratio_definition"] == "per_piston" and values["converter.area_ratio"] <= 2.0:
         fail("converter.area_ratio", "must be > 2 with area_ratio_definition = per_piston "
                                      "(the static intensification n/2 must exceed 1)")

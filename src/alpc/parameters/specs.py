@@ -142,13 +142,25 @@ SPECS: tuple[ParameterSpec, ...] = (
     _p("hydraulics.orifice_discharge_coefficient", "C_d", "", "", "discharge coefficient of valves and orifice",
        **POS, high=1.0),
     _p("hydraulics.suction_port_diameter", "d_s", "m", "mm", "suction check-valve port diameter", **POS),
-    _p("hydraulics.bulk_modulus", "beta_e", "Pa", "MPa", "effective bulk modulus of the oil", **POS),
+    _p("hydraulics.bulk_modulus", "beta_e", "Pa", "MPa", "bulk modulus of the oil (of the pure liquid E_l "
+       "with cavitation_model = entrained_air)", **POS),
     _p("hydraulics.oil_density", "rho", "kg/m^3", "kg/m^3", "oil density", **POS),
     _p("hydraulics.cavitation_pressure", "p_g", "Pa", "MPa",
-       "gauge pressure below which the bulk modulus falls (cavitation guard)", low=-1e5, high=0.0,
+       "gauge pressure below which the bulk modulus falls (cavitation_model = guard)", low=-1e5, high=0.0,
        pressure_reference="gauge"),
-    _p("hydraulics.bulk_modulus_floor", "", "", "", "bulk modulus at absolute zero, as a fraction of beta_e",
-       **POS, high=1.0),
+    _p("hydraulics.bulk_modulus_floor", "", "", "", "bulk modulus at absolute zero, as a fraction of beta_e "
+       "(cavitation_model = guard)", **POS, high=1.0),
+    # cavitation: docs/theory/hydraulic_chamber.md#entrained-air-cavitation-model
+    _p("hydraulics.cavitation_model", "", "", "", "oil bulk modulus near vacuum: entrained_air (mixture law, "
+       "pressure stays above the vapour pressure) or guard (the older linear guard, for comparison)",
+       kind="choice", choices=("entrained_air", "guard")),
+    _p("hydraulics.entrained_air_fraction", "alpha", "", "", "volume of entrained (undissolved) air per "
+       "volume of liquid at atmospheric pressure (cavitation_model = entrained_air)", **POS, high=1.0,
+       high_inclusive=False),
+    _p("hydraulics.air_polytropic_index", "n_a", "", "", "polytropic index of the entrained air "
+       "(1 isothermal; cavitation_model = entrained_air)", low=1.0, high=1.67),
+    _p("hydraulics.vapour_pressure", "p_v", "Pa", "kPa", "oil vapour pressure, the lower bound of every "
+       "oil pressure (cavitation_model = entrained_air)", low=0.0, high=5e4, pressure_reference="absolute"),
     _p("check_valve.cracking_pressure_delivery", "p_cr,d", "Pa", "MPa", "delivery check-valve cracking pressure",
        **NONNEG, pressure_reference="gauge"),
     _p("check_valve.cracking_pressure_suction", "p_cr,s", "Pa", "MPa", "suction check-valve cracking pressure",

@@ -1,6 +1,15 @@
-"""Incompressible orifice and check-valve flow, oil bulk modulus (docs/theory/check_valve.md#equations-si-pressures-gauge)."""
+"""Incompressible orifice and check-valve flow (docs/theory/check_valve.md#equations-si-pressures-gauge), oil bulk
+modulus: the entrained-air mixture law and the older cavitation guard
+(docs/theory/hydraulic_chamber.md#entrained-air-cavitation-model).
+
+At atmospheric pressure 0.5 % of entrained air softens a 700 MPa oil to about 20 MPa:
+
+>>> round(entrained_air_bulk_modulus.py_func(0.0, 7e8, 0.005, 1.0, 101325.0, 0.0) / 1e6, 2)
+19.79
+"""
 import math
 
+import numpy as np
 from numba import njit
 
 from alpc.physics.smooth import smoothstep
@@ -42,3 +51,69 @@ def guarded_bulk_modulus(gauge_pressure, bulk_modulus, guard_pressure, atmospher
         return floor * bulk_modulus
     w = (gauge_pressure - zero) / (guard_pressure - zero)
     return bulk_modulus * (floor + (1.0 - floor) * w)
+
+
+@njit(cache=True)
+def entrained_air_bulk_modulus(gauge_pressure, liquid_bulk_modulus, air_fraction, polytropic_index,
+                               atmospheric_pressure, vapour_pressure):
+    """Bulk modulus [Pa] of oil with entrained, non-dissolved air (docs/theory/hydraulic_chamber.md#entrained-air-cavitation-model).
+
+    The Simscape Hydraulics (isothermal) mixture law, with the gas pressure measured from the
+    vapour pressure p_v (absolute) so that the bubbles' air is at q = p + p_atm - p_v:
+
+        g(p) = alpha (q0/q)^(1/n),   q0 = p_atm - p_v          (gas volume per liquid volume)
+        E(p) = E_l (1 + g) / (1 + g E_l/(n q))
+             = E_l n q (s + alpha) / (n q s + alpha E_l),  s = (q/q0)^(1/n)   (the form used here)
+
+    With p_v = 0 this is Simscape's E = E_l (1 + a (p_a/(p_a+p))^(1/n)) / (1 + a p_a^(1/n) E_l /
+    (n (p_a+p)^((n+1)/n))). E -> E_l at high pressure and E ~ n q near p_v, so dp/dt -> 0 there
+    and the pressure approaches p_v without reaching it. Arguments: p gauge [Pa], E_l [Pa],
+    alpha = V_gas/V_liquid at atmospheric pressure [-] (> 0), n [-], p_atm and p_v absolute [Pa].
+    A state at or below p_v is outside the model's domain; the law is continued there by
+    E(q = 0) = 0 (q clipped at 0, continuous), so a solver's trial iterate gets a finite value.
+    """
+    q0 = atmospheric_pressure - vapour_pressure
+    q = max(gauge_pressure + atmospheric_pressure - vapour_pressure, 0.0)
+    s = (q / q0) ** (1.0 / polytropic_index)
+    n_q = polytropic_index * q
+    return liquid_bulk_modulus * n_q * (s + air_fraction) / (n_q * s + air_fraction * liquid_bulk_modulus)
+
+
+_GAUSS_S, _GAUSS_W = np.polynomial.legendre.leggauss(32)
+
+
+def entrained_air_compression(gauge_pressure, liquid_bulk_modulus, air_fraction, polytropic_index,
+                              atmospheric_pressure, vapour_pressure):
+    """G(p) = integral from 0 to p of dp'/E(p') [-] for the entrained-air law (array or float p, gauge [Pa]).
+
+    V (G(p2) - G(p1)) is the oil volume [m^3] that must flow into a node of fixed volume V to
+    raise its pressure from p1 to p2 (the compression term of the oil volume balance,
+    docs/theory/hydraulic_chamber.md#compressed-volume-of-the-mixture). With 1/E = (1/E_l - g')/(1 + g) and
+    g' = -g/(n q) (see :func:`entrained_air_bulk_modulus`):
+
+        G(p) = (p - J(p))/E_l - ln((1 + g(p))/(1 + alpha)),
+        J(p) = integral_0^p g/(1+g) dp' = n alpha q0 integral_0^{ln s(p)} s^n/(s + alpha) d(ln s),
+
+    where s = (q/q0)^(1/n); J is evaluated by 32-point Gauss-Legendre quadrature in ln s (closed form
+    alpha q0 ln((q + alpha q0)/(q0 (1 + alpha))) for n = 1). The log term is the air's volume
+    change, (p - J)/E_l the liquid's. Requires p > p_v - p_atm (diverges as p -> p_v).
+
+    >>> G = entrained_air_compression(np.array([0.0, 1e6]), 7e8, 0.005, 1.0, 101325.0, 0.0)
+    >>> float(G[0]), round(float(G[1]), 6)
+    (0.0, 0.005954)
+    """
+    p = np.asarray(gauge_pressure, dtype=float)
+    q0 = atmospheric_pressure - vapour_pressure
+    q = p + q0
+    if np.any(q <= 0.0):
+        raise ValueError("entrained_air_compression needs pressures above the vapour pressure")
+    n, alpha = polytropic_index, air_fraction
+    s_end = (q / q0) ** (1.0 / n)
+    # in t = ln s the integrand s^n/(s + alpha) is smooth over any range of s: map the Gauss
+    # nodes from [-1, 1] onto [0, ln s_end] for every pressure at once
+    half = 0.5 * np.log(s_end)
+    s = np.exp(half[..., None] * (_GAUSS_S + 1.0))
+    J = n * alpha * q0 * half * np.sum(_GAUSS_W * s ** n / (s + alpha), axis=-1)
+    g = alpha / s_end
+    G = (p - J) / liquid_bulk_modulus - np.log((1.0 + g) / (1.0 + alpha))
+    return G if G.ndim else float(G)
