@@ -104,3 +104,26 @@ def test_reference_refuses_options_it_does_not_model():
     pset = load_parameter_set("paper").with_values({"supply.regulator": "dynamic"})
     with pytest.raises(ScenarioError, match="supply.regulator"):
         simulate_reference(pset, 1.0)
+
+
+@pytest.mark.parametrize("n", [1.0, 1.4])
+def test_reference_bulk_modulus_laws_match_the_fast_path(paper, n):
+    """Oracle: the two independent implementations of each bulk-modulus law
+    (docs/theory/hydraulic_chamber.md#entrained-air-cavitation-model and #cavitation-guard): the
+    readable reference (Simscape's published form, air counted from p_v) and the compiled model's
+    rearranged form agree to 1e-12 relative from 10 Pa above p_v to 50 MPa; the guard laws to 1e-12."""
+    from alpc.model.reference import bulk_modulus, derive_constants
+    from alpc.physics.hydraulics import entrained_air_bulk_modulus, guarded_bulk_modulus
+
+    pset = paper.with_values({"hydraulics.air_polytropic_index": n})
+    c = derive_constants(pset)
+    p_low = pset["hydraulics.vapour_pressure"] - pset["ambient.pressure"] + 10.0
+    args = (pset["hydraulics.bulk_modulus"], pset["hydraulics.entrained_air_fraction"], n,
+            pset["ambient.pressure"], pset["hydraulics.vapour_pressure"])
+    for p in np.concatenate([np.linspace(p_low, 0.0, 50), np.geomspace(1e3, 5e7, 50)]):
+        assert bulk_modulus(p, c) == pytest.approx(entrained_air_bulk_modulus.py_func(p, *args), rel=1e-12)
+    c_guard = derive_constants(pset.with_values({"hydraulics.cavitation_model": "guard"}))
+    guard_args = (pset["hydraulics.bulk_modulus"], pset["hydraulics.cavitation_pressure"],
+                  pset["ambient.pressure"], pset["hydraulics.bulk_modulus_floor"])
+    for p in np.linspace(-1.5e5, 1e6, 60):
+        assert bulk_modulus(p, c_guard) == pytest.approx(guarded_bulk_modulus.py_func(p, *guard_args), rel=1e-12)

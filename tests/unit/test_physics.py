@@ -163,7 +163,7 @@ def test_entrained_air_compression_closed_form_and_derivative():
         slope = (entrained_air_compression(x + h, E_L, ALPHA, 1.4, P_ATM, p_v)
                  - entrained_air_compression(x - h, E_L, ALPHA, 1.4, P_ATM, p_v)) / (2 * h)
         assert slope == pytest.approx(1.0 / E(x), rel=1e-6)
-    with pytest.raises(ValueError, match="above the vapour pressure"):
+    with pytest.raises(ValueError, match=r"gauge_pressure = -100325.0 Pa must be above the vapour pressure, > -100325.0 Pa gauge"):
         entrained_air_compression(-q0, E_L, ALPHA, 1.0, P_ATM, p_v)
 
 

@@ -213,7 +213,7 @@ def entrained_air_bulk_modulus(p: float, c) -> float:
     vapour pressure (docs/theory/hydraulic_chamber.md#entrained-air-cavitation-model)."""
     p_air_atm = c.p_atm - c.p_v            # pressure of the bubbles' air at 0 gauge
     # The bubbles hold oil vapour at p_v, so their air is at p_abs - p_v. max(.., 1e-6 Pa) only
-    # guards non-physical trial states at or below p_v (never an accepted one): E is ~n*1e-6 Pa there.
+    # guards non-physical trial states at or below p_v (none accepted in the tests): E is ~n*1e-6 Pa there.
     p_air = max(p + c.p_atm - c.p_v, 1e-6)
     gas_per_liquid = c.alpha_air * (p_air_atm / p_air) ** (1.0 / c.n_air)
     air_softening = c.alpha_air * p_air_atm ** (1.0 / c.n_air) * c.beta_e / (c.n_air * p_air ** ((c.n_air + 1.0) / c.n_air))

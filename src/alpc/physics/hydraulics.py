@@ -106,7 +106,8 @@ def entrained_air_compression(gauge_pressure, liquid_bulk_modulus, air_fraction,
     q0 = atmospheric_pressure - vapour_pressure
     q = p + q0
     if np.any(q <= 0.0):
-        raise ValueError("entrained_air_compression needs pressures above the vapour pressure")
+        raise ValueError(f"gauge_pressure = {float(np.min(p))!r} Pa must be above the vapour pressure, "
+                         f"> {vapour_pressure - atmospheric_pressure!r} Pa gauge (the air's volume diverges there)")
     n, alpha = polytropic_index, air_fraction
     s_end = (q / q0) ** (1.0 / n)
     # in t = ln s the integrand s^n/(s + alpha) is smooth over any range of s: map the Gauss
