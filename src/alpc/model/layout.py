@@ -218,6 +218,7 @@ PARAMETERS = (
     "A_p1", "A_p2", "A_h1", "A_h2", "F_g", "reg_on", "S_reg", "V_sup",
     "F_s", "F_c", "C_visc", "v_s", "v_c", "k_st", "c_st",
     "A_or", "A_s", "C_d", "beta", "rho", "p_guard", "beta_floor",
+    "cav_air", "alpha_air", "n_air", "p_vap",  # entrained-air cavitation model (hydraulic_chamber.md)
     "p_cr_d", "p_cr_s", "dp_open", "dp_lam", "leak_frac", "V_u",
     "D_m", "C_im", "C_em", "T_sm", "T_cm", "w_s", "w_c",
     "J", "B", "G", "T_L",
@@ -273,40 +274,44 @@ K_BETA = 41
 K_RHO = 42
 K_P_GUARD = 43
 K_BETA_FLOOR = 44
-K_P_CR_D = 45
-K_P_CR_S = 46
-K_DP_OPEN = 47
-K_DP_LAM = 48
-K_LEAK_FRAC = 49
-K_V_U = 50
-K_D_M = 51
-K_C_IM = 52
-K_C_EM = 53
-K_T_SM = 54
-K_T_CM = 55
-K_W_S = 56
-K_W_C = 57
-K_J = 58
-K_B = 59
-K_G = 60
-K_T_L = 61
-K_ACC_ON = 62
-K_P_0 = 63
-K_V_A0 = 64
-K_N_P = 65
-K_G_A = 66
-K_K_HS = 67
-K_ACC_MIN_FRAC = 68
-K_RV_ON = 69
-K_P_RV = 70
-K_K_RV = 71
-K_EPS_RV = 72
-K_MK_ON = 73
-K_A_MK = 74
-K_MODE_DIRECTION = 75
-K_MODE_PREVIOUS = 76
-K_MODE_SWITCH_TIME = 77
-K_MODE_PENDING = 78
+K_CAV_AIR = 45
+K_ALPHA_AIR = 46
+K_N_AIR = 47
+K_P_VAP = 48
+K_P_CR_D = 49
+K_P_CR_S = 50
+K_DP_OPEN = 51
+K_DP_LAM = 52
+K_LEAK_FRAC = 53
+K_V_U = 54
+K_D_M = 55
+K_C_IM = 56
+K_C_EM = 57
+K_T_SM = 58
+K_T_CM = 59
+K_W_S = 60
+K_W_C = 61
+K_J = 62
+K_B = 63
+K_G = 64
+K_T_L = 65
+K_ACC_ON = 66
+K_P_0 = 67
+K_V_A0 = 68
+K_N_P = 69
+K_G_A = 70
+K_K_HS = 71
+K_ACC_MIN_FRAC = 72
+K_RV_ON = 73
+K_P_RV = 74
+K_K_RV = 75
+K_EPS_RV = 76
+K_MK_ON = 77
+K_A_MK = 78
+K_MODE_DIRECTION = 79
+K_MODE_PREVIOUS = 80
+K_MODE_SWITCH_TIME = 81
+K_MODE_PENDING = 82
 
 # every named slot of the result (states and signals; quadratures have names of their own)
 SLOTS = {s.name: s for s in STATES + SIGNALS}
