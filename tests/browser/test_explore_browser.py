@@ -8,6 +8,7 @@ page's mean torque equals it to the 5 significant digits shown, rel 1e-4); the p
 from __future__ import annotations
 
 import socket
+import time
 from pathlib import Path
 
 import pytest
@@ -18,7 +19,13 @@ SCREENSHOT = ROOT / "docs" / "explore.png"
 
 
 def shown_metric(page, key: str) -> float:
-    return float(page.locator(f"td.alpc-metric[data-key='{key}']").inner_text())
+    """The metric the page shows; waits (up to 30 s) for the table cell to be filled, since Bokeh
+    renders the table after the run's status changes."""
+    cell = page.locator(f"td.alpc-metric[data-key='{key}']")  # locators pierce Bokeh's shadow DOM
+    deadline = time.monotonic() + 30.0
+    while not cell.inner_text().strip() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return float(cell.inner_text())
 
 
 def test_moving_the_area_ratio_shows_the_simulated_design(explorer, browser_page):
@@ -129,7 +136,7 @@ def test_downloads_and_a_failing_design(explorer, browser_page, tmp_path):
     picker.press_sequentially("friction.coul", delay=20)  # typed, as the picker's suggestions need
     page.locator(".alpc-picker .bk-menu").get_by_text("friction.coulomb", exact=True).click()
     page.locator(".alpc-p-friction-coulomb .noUi-handle").wait_for(timeout=10_000)
-    runs, _ = wait_for_run(page, after=runs - 1)  # adding it reruns the same design
+    runs, _ = wait_for_run(page, after=runs)  # adding it reruns the same design: wait for that run
     drag_slider(page, "alpc-p-friction-coulomb", dx=400)  # to the slider's end, 4x the set's value
     alert = page.locator(".alpc-error")
     alert.get_by_text("must not exceed friction.static").wait_for(timeout=30_000)

@@ -89,7 +89,12 @@ class ExplorerPage:
         main = pn.Column(self.error, self.table, *[pn.pane.Bokeh(f, sizing_mode="stretch_width") for f in self.figures],
                          sizing_mode="stretch_width")
         self.layout = pn.Row(sidebar, main, sizing_mode="stretch_width")
-        self.request()
+        if self.doc is not None and self.doc.session_context is not None:
+            # the first run starts once the browser is connected: a run finished before then
+            # was drawn into a document not yet served and the page stayed on "running"
+            pn.state.onload(self.request)
+        else:
+            self.request()
 
     # -- widgets -------------------------------------------------------------------------------
     def add_parameter(self, name: str, run: bool = True):
