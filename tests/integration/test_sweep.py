@@ -117,8 +117,6 @@ BAD_SPECS = [
     ("outside allowed range", _text(parameters={"supply.pressure": '{ min = "0.5 MPa", max = "6 MPa", points = 2 }'}),
      "supply.pressure = 6 MPa must be > 0 MPa and <= 5 MPa"),
     ("negative value", _text(method="list", parameters={"converter.stroke": '{ values = ["-1 m"] }'}), "must be > 0"),
-    ("inconsistent with the base", _text(parameters={"converter.stroke": '{ min = "3 mm", max = "1 m", points = 2 }'}),
-     "valve.switch_margin"),
     ("empty grid: zero points", _text(parameters={"converter.stroke": '{ min = "1 m", max = "2 m", points = 0 }'}),
      "empty grid"),
     ("empty grid: no values", _text(parameters={"converter.stroke": "{ values = [] }"}), "empty grid"),
@@ -139,11 +137,8 @@ BAD_SPECS = [
                                                                  "converter.area_ratio": "{ values = [8] }"}),
      "one length"),
     ("not a table", _text(parameters={"converter.stroke": '"900 mm"'}), "must be a table"),
-    # each value is valid with the base set (static 150 N, Coulomb 100 N); only the combination
-    # static 120 N, Coulomb 130 N is not
-    ("invalid combination", _text(parameters={"friction.static": '{ values = ["120 N", "250 N"] }',
-                                              "friction.coulomb": '{ values = ["100 N", "130 N"] }'}),
-     "design 1 (friction.static = 120 N, friction.coulomb = 130 N): friction.coulomb = 130 N must not exceed"),
+    # a design breaking a rule between parameters is an invalid row (or refused with --strict):
+    # tests/integration/test_sweep_faults.py
 ]
 
 

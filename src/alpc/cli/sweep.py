@@ -26,6 +26,8 @@ def register(subparsers) -> None:
     p.add_argument("--resume", action="store_true", help="continue the interrupted sweep stored in --out")
     p.add_argument("--duration", help="simulated time per design, overriding the spec (default 30s)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--strict", action="store_true", help="refuse the sweep when a design breaks a rule between "
+                   "parameters (default: keep it as a row with status invalid)")
     p.add_argument("--dry-run", action="store_true", help="check the spec and every design, run nothing")
     p.set_defaults(func=cmd_sweep)
 
@@ -53,16 +55,19 @@ def cmd_sweep(args) -> int:
     names = ", ".join(r.name for r in spec.parameters)
     if args.dry_run:
         try:
-            prepare_designs(spec.base, spec.designs)
+            _, prepared = prepare_designs(spec.base, spec.designs, strict=args.strict)
         except (ParameterError, ScenarioError) as exc:
             raise type(exc)(f"{spec.origin}: {exc}") from None
+        invalid = [d for d in prepared if d.invalid]
+        verdict = "all valid" if not invalid else (f"{len(invalid)} invalid (they break a rule between parameters and "
+                                                   f"will be rows with status invalid; first: design {invalid[0].position})")
         print(f"alpc sweep {spec.origin}: {len(spec.designs)} designs ({how}) over {names}; base set "
-              f"'{spec.base.label}', {spec.scenario.duration:g} s each; all valid (dry run, nothing run)")
+              f"'{spec.base.label}', {spec.scenario.duration:g} s each; {verdict} (dry run, nothing run)")
         return 0
     try:
         frame = run_designs(spec.base, list(spec.designs), spec.scenario, workers=workers, scheduler=args.scheduler,
                             dask_local=dask_local, out_dir=args.out, resume=args.resume,
-                            progress=not args.no_progress)
+                            progress=not args.no_progress, strict=args.strict)
     except (ParameterError, ScenarioError) as exc:
         raise type(exc)(f"{spec.origin}: {exc}") from None
     except KeyboardInterrupt:
@@ -75,10 +80,11 @@ def cmd_sweep(args) -> int:
     shutil.copyfile(args.spec, Path(args.out) / "sweep-spec.toml")
     ok = int((frame["status"] == "ok").sum())
     failed = frame[frame["status"] != "ok"]
+    invalid = int((frame["status"] == "invalid").sum())
     attrs = frame.attrs
     resumed = f", {attrs['resumed']} taken from the store" if attrs.get("resumed") else ""
-    print(f"alpc sweep {spec.origin}: {len(frame)} designs ({how}) over {names}: {ok} ok, {len(failed)} failed"
-          f"{resumed}; {attrs['ran']} run in {attrs['seconds']:.1f} s")
+    print(f"alpc sweep {spec.origin}: {len(frame)} designs ({how}) over {names}: {ok} ok, "
+          f"{len(failed) - invalid} failed, {invalid} invalid{resumed}; {attrs['ran']} run in {attrs['seconds']:.1f} s")
     if len(failed):
         first = failed.iloc[0]
         print(f"  first failure: design {first['design_id']}: {first['message']}", file=sys.stderr)

@@ -88,6 +88,18 @@ def _check_range(spec: ParameterSpec, value, origin: str) -> None:
     raise ParameterError(f"{spec.name} = {shown} must be {spec.range_text()}{where}")
 
 
+def check_value(name: str, raw: Any, origin: str = "", numbers_are_si: bool = True):
+    """One value of parameter ``name`` -> its stored form, checked against the parameter's own
+    unit and allowed range only (not against the rules between parameters, which need a whole
+    set): what a sweep range is checked with before its designs are built."""
+    spec = SPECS_BY_NAME.get(name)
+    if spec is None:
+        raise _unknown(name, origin)
+    value = _convert(spec, raw, origin, numbers_are_si)
+    _check_range(spec, value, origin)
+    return value
+
+
 def _flatten(data: Mapping, origin: str, prefix: str = "") -> dict[str, Any]:
     flat = {}
     for key, value in data.items():
@@ -236,22 +248,29 @@ def _validate(pset: ParameterSet) -> None:
     for spec in SPECS:
         _check_range(spec, values[spec.name], pset.origins.get(spec.name, ""))
 
-    def fail(name, message):
+    def fail(name, message, *others):
+        # blame where the rule was broken: the origin of a parameter changed from the base
+        # (a --set, a sweep design), not the base set that only supplied the other value
         origin = pset.origins.get(name, "")
+        if name not in pset.changes:
+            origin = next((pset.origins.get(o, "") for o in others if o in pset.changes), origin)
         where = f" (from {origin})" if origin else ""
         raise ParameterError(f"{name} = {pset.quantity_text(name)} {message}{where}")
 
     if values["friction.coulomb"] > values["friction.static"]:
-        fail("friction.coulomb", f"must not exceed friction.static = {pset.quantity_text('friction.static')}")
+        fail("friction.coulomb", f"must not exceed friction.static = {pset.quantity_text('friction.static')}",
+             "friction.static")
     if values["motor.coulomb_torque"] > values["motor.breakout_torque"]:
         fail("motor.coulomb_torque",
-             f"must not exceed motor.breakout_torque = {pset.quantity_text('motor.breakout_torque')}")
+             f"must not exceed motor.breakout_torque = {pset.quantity_text('motor.breakout_torque')}",
+             "motor.breakout_torque")
     if values["valve.switch_margin"] >= 0.5 * values["converter.stroke"]:
         fail("valve.switch_margin", f"must be less than half of converter.stroke = "
-                                    f"{pset.quantity_text('converter.stroke')}")
+                                    f"{pset.quantity_text('converter.stroke')}", "converter.stroke")
     if values["converter.area_ratio_definition"] == "per_piston" and values["converter.area_ratio"] <= 2.0:
         fail("converter.area_ratio", "must be > 2 with area_ratio_definition = per_piston "
-                                     "(the static intensification n/2 must exceed 1)")
+                                     "(the static intensification n/2 must exceed 1)",
+             "converter.area_ratio_definition")
     from alpc.parameters.geometry import bore_areas, effective_areas
 
     A_p, A_h = bore_areas(values)
@@ -261,7 +280,9 @@ def _validate(pset: ParameterSet) -> None:
             side = name[-1]
             fail(f"converter.{bore}_rod_diameter_{side}",
                  f"leaves {area / rod:.0%} of the {bore} bore area; the rod must be thinner than the bore "
-                 f"({math.sqrt(4 * rod / math.pi) * 1e3:.4g} mm)")
+                 f"({math.sqrt(4 * rod / math.pi) * 1e3:.4g} mm)",
+                 f"converter.{bore}_bore", "converter.area_ratio", "converter.area_ratio_mode",
+                 "converter.area_ratio_definition")
 
 
 def _read_toml(path: Path, origin: str) -> dict:

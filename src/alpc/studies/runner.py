@@ -32,7 +32,7 @@ from typing import Any, Iterator, Mapping, Sequence
 from alpc.version import __version__
 from alpc.analysis.design_metrics import METRICS, column_name, design_metrics
 from alpc.errors import ParameterError, ScenarioError, SolverError
-from alpc.parameters import SPECS_BY_NAME, ParameterSet, load_parameter_set
+from alpc.parameters import SPECS_BY_NAME, ParameterSet, check_value, load_parameter_set
 from alpc.parameters.units import format_quantity
 from alpc.simulation import Scenario, simulate
 
@@ -47,13 +47,16 @@ def parameter_column(name: str) -> str:
 
 @dataclass(frozen=True)
 class Design:
-    """One validated design: its place, id, the changes to the base set [SI] and the full
-    parameter set as plain data (ParameterSet holds mapping proxies, which do not pickle)."""
+    """One checked design: its place, id, the changes to the base set [SI] and the full
+    parameter set as plain data (ParameterSet holds mapping proxies, which do not pickle).
+    A design that breaks a rule between parameters has ``invalid`` (the rule's message) and no
+    parameter set; it is never run and becomes a row with status 'invalid'."""
 
     position: int
     design_id: str
     changes: Mapping[str, Any]
-    parameters: tuple  # (name, values, origins, source, provenance, changes) for ParameterSet(*parameters)
+    parameters: tuple | None  # (name, values, origins, source, provenance, changes) for ParameterSet(*parameters)
+    invalid: str = ""
 
     def parameter_set(self) -> ParameterSet:
         return ParameterSet(*self.parameters)
@@ -79,9 +82,13 @@ def make_design_id(position: int, changes: Mapping[str, Any], count: int) -> str
     return f"{position:0{width}d}-{digest}"
 
 
-def prepare_designs(base: ParameterSet, designs: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[Design]]:
-    """Check every design by building its parameter set (units, ranges, consistency) before any
-    run. Returns the swept parameter names (first-seen order) and the designs."""
+def prepare_designs(base: ParameterSet, designs: Sequence[Mapping[str, Any]],
+                    strict: bool = False) -> tuple[list[str], list[Design]]:
+    """Check every design before any run. Each value is checked against its parameter's own unit
+    and range (a bad one refuses the whole sweep); then the design's set is built, and a design
+    that breaks a rule between parameters is kept with ``invalid`` = the rule's message, or, with
+    ``strict``, refuses the sweep naming the design. Returns the swept parameter names
+    (first-seen order) and the designs."""
     if not designs:
         raise ScenarioError("no designs to run")
     names: dict[str, None] = {}
@@ -89,15 +96,23 @@ def prepare_designs(base: ParameterSet, designs: Sequence[Mapping[str, Any]]) ->
     for position, design in enumerate(designs):
         if not isinstance(design, Mapping) or not design:
             raise ScenarioError(f"design {position} must be a non-empty dict {{parameter name: value}}, got {design!r}")
+        origin = f"design {position}"
         try:
-            pset = base.with_values(dict(design), origin=f"design {position}")
+            changes = {name: check_value(name, raw, origin) for name, raw in design.items()}
         except ParameterError as exc:
             raise ParameterError(f"design {position} ({_describe(design)}): {exc}") from None
-        changes = {name: pset[name] for name in design}
         names.update(dict.fromkeys(design))
+        design_id = make_design_id(position, changes, len(designs))
+        try:
+            pset = base.with_values(changes, origin=origin)
+        except ParameterError as exc:
+            if strict:
+                raise ParameterError(f"design {position} ({_describe(changes)}): {exc}") from None
+            prepared.append(Design(position, design_id, changes, None, invalid=f"ParameterError: {exc}"))
+            continue
         state = (pset.name, dict(pset.values), dict(pset.origins), dict(pset.source), dict(pset.provenance),
                  tuple(pset.changes))
-        prepared.append(Design(position, make_design_id(position, changes, len(designs)), changes, state))
+        prepared.append(Design(position, design_id, changes, state))
     return list(names), prepared
 
 
@@ -255,7 +270,7 @@ def _run_dask(pending, scenario, scheduler, dask_local) -> Iterator[tuple[Design
 
 
 def _row(design: Design, names, outcome: dict) -> dict[str, Any]:
-    pset_values = design.parameters[1]
+    pset_values = design.parameters[1] if design.parameters else design.changes
     row: dict[str, Any] = {"design_id": design.design_id}
     row.update({parameter_column(n): pset_values[n] for n in names})
     row.update({column_name(m): outcome["metrics"].get(m, math.nan) for m, _, _ in METRICS})
@@ -279,10 +294,12 @@ def _check_executor(workers, scheduler, dask_local) -> int | None:
 
 def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], scenario: Scenario | None = None,
                 workers: int | None = None, scheduler: str | None = None, dask_local: int | None = None,
-                out_dir=None, resume: bool = False, progress: bool = True):
+                out_dir=None, resume: bool = False, progress: bool = True, strict: bool = False):
     """Run ``designs`` (dicts {parameter name: SI float or quantity string}) on ``base`` and return
     one tidy row per design (pandas DataFrame, spec order): design_id, each swept parameter [SI],
-    every metric of :data:`alpc.analysis.design_metrics.METRICS`, status ('ok'/'failed'), message, wall_s [s].
+    every metric of :data:`alpc.analysis.design_metrics.METRICS`, status ('ok'/'failed'/'invalid'),
+    message, wall_s [s]. A design breaking a rule between parameters is an 'invalid' row with the
+    rule's message (``strict``: refused before any run instead).
 
     ``workers`` local processes (default: all cores; 1 runs in this process); ``scheduler`` (a
     Dask address) or ``dask_local`` (start a local Dask cluster of that many workers) run on
@@ -295,7 +312,7 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
     base = base if isinstance(base, ParameterSet) else load_parameter_set(base)
     scenario = Scenario() if scenario is None else scenario
     workers = _check_executor(workers, scheduler, dask_local)
-    names, prepared = prepare_designs(base, designs)
+    names, prepared = prepare_designs(base, designs, strict=strict)
     columns = (["design_id"] + [parameter_column(n) for n in names] + [column_name(m) for m, _, _ in METRICS]
                + list(RESULT_COLUMNS))
     started = time.perf_counter()
@@ -306,9 +323,17 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
         store = SweepStore(out_dir, sweep_fingerprint(base, prepared, scenario), len(prepared), resume)
     try:
         rows = store.rows() if store else {}
+        resumed = len(rows)
         for design in prepared:
             if design.position in rows and rows[design.position]["design_id"] != design.design_id:
                 raise ScenarioError(f"the store in {out_dir} does not match design {design.design_id}")
+        for design in prepared:  # never run: their row is known now
+            if design.invalid and design.position not in rows:
+                row = _row(design, names, {"metrics": {}, "status": "invalid", "message": design.invalid,
+                                           "wall_s": math.nan})
+                if store:
+                    store.add(design.position, row)
+                rows[design.position] = row
         pending = [d for d in prepared if d.position not in rows]
         if not pending:
             pass
@@ -329,14 +354,14 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
                 rows[design.position] = row
                 bar.update(1)
                 if outcome["status"] != "ok":
-                    bar.set_postfix_str(f"{sum(r['status'] != 'ok' for r in rows.values())} failed")
+                    bar.set_postfix_str(f"{sum(r['status'] == 'failed' for r in rows.values())} failed")
     finally:
         if hasattr(runs, "close"):
             runs.close()  # stops the workers when the sweep ends early
         if store:
             store.close()
     frame = pd.DataFrame([rows[d.position] for d in prepared], columns=columns)
-    frame.attrs.update(resumed=len(prepared) - len(pending), ran=len(pending),
+    frame.attrs.update(resumed=resumed, ran=len(pending),
                        seconds=time.perf_counter() - started)
     if out_dir is not None:
         _write_tables(frame, Path(out_dir), base, scenario, names)
@@ -351,7 +376,8 @@ def _write_tables(frame, out: Path, base: ParameterSet, scenario: Scenario, name
     replace_file(out / "sweep.parquet", lambda p: frame.to_parquet(p, index=False))
     replace_file(out / "base-parameters.toml", lambda p: Path(p).write_text(base.to_toml(), encoding="utf-8"))
     failed = frame[frame["status"] != "ok"]
-    summary = {"designs": len(frame), "ok": int((frame["status"] == "ok").sum()), "failed": len(failed),
+    summary = {"designs": len(frame), "ok": int((frame["status"] == "ok").sum()),
+               "failed": int((frame["status"] == "failed").sum()), "invalid": int((frame["status"] == "invalid").sum()),
                "swept_parameters": list(names), "base_parameter_set": base.name, "scenario": scenario.to_dict(),
                "metrics": {name: {"unit": unit, "meaning": meaning} for name, unit, meaning in METRICS},
                "first_failure": None if failed.empty else {"design_id": failed["design_id"].iloc[0],

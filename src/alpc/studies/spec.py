@@ -4,7 +4,8 @@ A design is a dict {parameter name: SI value}. Three methods make them (docs/swe
 ``grid`` (full factorial of per-parameter ranges or value lists, first parameter slowest),
 ``lhs`` (a seeded Latin hypercube, scipy.stats.qmc.LatinHypercube, over [min, max) ranges) and
 ``list`` (value lists of equal length, zipped). Everything is checked here, before any run:
-unknown names and keys (with suggestions), units, allowed ranges, empty grids, bad TOML.
+unknown names and keys (with suggestions), units, each parameter's allowed range, empty grids,
+bad TOML; the rules between parameters are checked per design by the runner.
 """
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ import numpy as np
 from alpc.errors import ParameterError, ScenarioError
 from alpc.io.files import read_config
 from alpc.parameters import SPECS_BY_NAME, ParameterSet, load_parameter_set
-from alpc.parameters import suggest_parameter
+from alpc.parameters import check_value, suggest_parameter
 from alpc.simulation import Scenario
 
 METHODS = ("grid", "lhs", "list")
@@ -73,9 +74,11 @@ def _integer(value, what: str, minimum: int) -> int:
 
 
 def _si_value(base: ParameterSet, name: str, raw, origin: str):
-    """One spec value -> its SI value, through the parameter set's own conversion and validation
-    (units required and checked, allowed range, consistency with the base set)."""
-    return base.with_values({name: raw}, origin=origin, numbers_are_si=False)[name]
+    """One spec value -> its SI value, checked against the parameter's own unit and allowed range.
+    The rules between parameters (Coulomb <= static friction, ...) are checked per design when the
+    designs are built (a design breaking one becomes an ``invalid`` row, or a refusal with
+    ``--strict``), since a range valid on its own may hold both kinds of design."""
+    return check_value(name, raw, origin, numbers_are_si=False)
 
 
 def _flatten(table: dict, origin: str, prefix: str = "") -> dict[str, dict]:

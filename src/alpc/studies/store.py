@@ -28,7 +28,7 @@ CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS runs (
     position INTEGER PRIMARY KEY,          -- the design's place in the sweep (0-based)
     design_id TEXT UNIQUE NOT NULL,
-    status TEXT NOT NULL,                  -- 'ok' or 'failed'
+    status TEXT NOT NULL,                  -- 'ok', 'failed' or 'invalid'
     session INTEGER NOT NULL,              -- 1 for the first invocation, 2 for the first resume, ...
     finished_unix REAL NOT NULL,           -- when the row was stored [s since 1970]
     row TEXT NOT NULL                      -- the table row as JSON

@@ -1,0 +1,120 @@
+"""Sweeps under faults and coupled parameters (issue 12): designs that break a rule between
+parameters kept as `invalid` rows, a dying worker named with its design, an unreachable Dask
+scheduler refused before the store exists, and store errors (unwritable paths) as one line.
+
+Oracles are the issue's contracts (exit code, one line, what exists on disk) and the parameter
+set's own rules (friction.coulomb <= friction.static); stated per test.
+"""
+import json
+import os
+import socket
+import sqlite3
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from alpc import cli
+from alpc.errors import ScenarioError
+from alpc.simulation import Scenario
+from alpc.studies.runner import run_designs
+from alpc.studies.spec import parse_sweep_spec
+from alpc.studies.store import read_store
+
+ROOT = Path(__file__).resolve().parents[2]
+SHORT = Scenario(duration=2.0, max_steps=1000)
+
+# The paper set has friction.static 150 N, friction.coulomb 100 N: every value below is inside its
+# own allowed range (>= 0 N); only design 1 (static 120 N, Coulomb 130 N) breaks Coulomb <= static.
+COUPLED = """[sweep]
+method = "grid"
+[scenario]
+duration = "2 s"
+[parameters]
+"friction.static" = { values = ["120 N", "250 N"] }
+"friction.coulomb" = { values = ["100 N", "130 N"] }
+"""
+
+
+def _spec(tmp_path, text, name="spec.toml"):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _one_line(capsys):
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("alpc:"), err
+    return err
+
+
+def test_coupled_design_is_an_invalid_row_not_a_refusal(tmp_path, capsys):
+    """Oracle: the rule friction.coulomb <= friction.static. Of the 2 x 2 grid only design 1
+    (120 N, 130 N) breaks it: it becomes a row with status invalid and the rule's message (naming
+    the design, not the built-in set), NaN metrics; the other three run (ok); sweep.json counts it;
+    a resume runs nothing (the invalid row is stored)."""
+    spec = _spec(tmp_path, COUPLED)
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--workers", "1", "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "1 invalid" in printed
+    table = pd.read_parquet(out / "sweep.parquet")
+    assert list(table["status"]) == ["ok", "invalid", "ok", "ok"]
+    message = table["message"][1]
+    assert "friction.coulomb = 130 N must not exceed friction.static = 120 N" in message
+    assert "built-in set" not in message and "design 1" in message
+    assert table["strokes [-]"].isna()[1] and table["strokes [-]"].notna()[[0, 2, 3]].all()
+    assert table["wall_s"].isna()[1] and (table["wall_s"][[0, 2, 3]] > 0).all()  # never run / run
+    assert table["friction.coulomb [N]"][1] == 130.0
+    summary = json.loads((out / "sweep.json").read_text())
+    assert (summary["ok"], summary["invalid"], summary["failed"]) == (3, 1, 0)
+    assert [r["status"] for r in read_store(out)] == ["ok", "invalid", "ok", "ok"]
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--resume", "--workers", "1", "--no-progress"]) == 0
+    assert "4 taken from the store; 0 run" in capsys.readouterr().out
+
+
+def test_strict_refuses_and_blames_the_design_and_the_spec(tmp_path, capsys):
+    """Oracle: --strict keeps the old refusal (exit 2, one line, nothing written) but names the
+    design and the spec file as the origin, never "built-in set paper"."""
+    spec = _spec(tmp_path, COUPLED)
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--strict", "--no-progress"]) == 2
+    err = _one_line(capsys)
+    assert "design 1" in err and str(spec) in err and "must not exceed" in err
+    assert "built-in set" not in err
+    assert not out.exists()
+
+
+def test_strict_names_the_spec_when_the_base_value_is_blamed(tmp_path, capsys):
+    """Oracle: a stroke of 3 mm is inside converter.stroke's own range but makes the base set's
+    valve.switch_margin (10 mm) >= half the stroke; the base value is not what the user changed, so
+    the design and the spec are the origin."""
+    spec = _spec(tmp_path, '[sweep]\nmethod = "list"\n[parameters]\n"converter.stroke" = { values = ["3 mm"] }\n')
+    assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--strict", "--no-progress"]) == 2
+    err = _one_line(capsys)
+    assert "valve.switch_margin" in err and "design 0" in err and str(spec) in err
+    assert "built-in set" not in err
+
+
+def test_ranges_are_checked_against_their_own_allowed_range_only():
+    """Oracle: a Coulomb range of 100-200 N is allowed on its own (>= 0 N) although half of it
+    exceeds the base static friction (150 N): parsing accepts it; a range outside the parameter's
+    own range (-5 N) is refused, naming the parameter, the range and the spec."""
+    spec = parse_sweep_spec({"sweep": {"method": "grid"}, "parameters": {
+        "friction.coulomb": {"min": "100 N", "max": "200 N", "points": 3}}}, origin="s.toml")
+    assert [d["friction.coulomb"] for d in spec.designs] == [100.0, 150.0, 200.0]
+    with pytest.raises(Exception, match=r"friction.coulomb = -5 N must be >= 0 N \(from s.toml \[parameters\] "
+                                        r"friction.coulomb min\)"):
+        parse_sweep_spec({"sweep": {"method": "grid"}, "parameters": {
+            "friction.coulomb": {"min": "-5 N", "max": "200 N", "points": 3}}}, origin="s.toml")
+
+
+def test_dry_run_counts_invalid_designs(tmp_path, capsys):
+    """Oracle: the 2 x 2 grid above has exactly one design breaking Coulomb <= static."""
+    spec = _spec(tmp_path, COUPLED)
+    assert cli.main(["sweep", str(spec), "--dry-run", "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "4 designs" in out and "1 invalid" in out
+    assert not (tmp_path / "o").exists()
