@@ -23,3 +23,8 @@ class DataError(AlpcError, ValueError):
 
 class SolverError(AlpcError, RuntimeError):
     """The integrator failed; the message says the time, the valve mode and what to try."""
+
+
+class WorkerDiedError(SolverError):
+    """A worker process of a sweep died (killed, or crashed outside Python) while running a
+    design; the message names the design and says that ``--resume`` continues (exit code 3)."""

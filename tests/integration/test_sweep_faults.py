@@ -118,3 +118,43 @@ def test_dry_run_counts_invalid_designs(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "4 designs" in out and "1 invalid" in out
     assert not (tmp_path / "o").exists()
+
+
+# ------------------------------------------------------------------------------ a worker dies
+
+DYING = """[sweep]
+method = "list"
+[scenario]
+duration = "2 s"
+[parameters]
+"converter.stroke" = { values = ["600 mm", "800 mm", "1000 mm"] }
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="forked workers inherit the patch")
+def test_a_dying_worker_is_named_with_its_design_and_resume_continues(tmp_path, capsys, monkeypatch):
+    """Oracle: the design whose run calls os._exit (as a segfault or the OOM killer would end the
+    process) is design 1 (800 mm). The sweep stops with exit 3 and one line saying a worker died,
+    naming design 1 and --resume (not "solver error"); design 1 is not in the store; a resume
+    without the fault finishes every design."""
+    import alpc.studies.runner as runner
+
+    real = runner.simulate
+
+    def dies_on_800mm(pset, scenario):
+        if not isinstance(pset, str) and abs(pset["converter.stroke"] - 0.8) < 1e-12:
+            os._exit(1)
+        return real(pset, scenario)
+
+    monkeypatch.setattr(runner, "simulate", dies_on_800mm)
+    spec = _spec(tmp_path, DYING)
+    out = tmp_path / "out"
+    argv = ["sweep", str(spec), "--out", str(out), "--workers", "2", "--no-progress"]
+    assert cli.main(argv) == 3
+    err = _one_line(capsys)
+    assert err.startswith("alpc: worker died:") and "solver error" not in err
+    assert "design 0001-" in err and "converter.stroke = 800 mm" in err and "--resume" in err
+    assert 1 not in [r["position"] for r in read_store(out)]
+    monkeypatch.setattr(runner, "simulate", real)
+    assert cli.main(argv + ["--resume"]) == 0
+    assert [r["status"] for r in read_store(out)] == ["ok", "ok", "ok"]

@@ -11,7 +11,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from alpc.errors import ParameterError, ScenarioError
+from alpc.errors import ParameterError, ScenarioError, WorkerDiedError
 
 
 def register(subparsers) -> None:
@@ -70,6 +70,9 @@ def cmd_sweep(args) -> int:
                             progress=not args.no_progress, strict=args.strict)
     except (ParameterError, ScenarioError) as exc:
         raise type(exc)(f"{spec.origin}: {exc}") from None
+    except WorkerDiedError as exc:  # not the solver's fault: say what happened (exit 3, as a failed run)
+        print(f"alpc: worker died: {exc}", file=sys.stderr)
+        return 3
     except KeyboardInterrupt:
         from alpc.studies.store import read_store
 

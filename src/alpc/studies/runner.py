@@ -31,7 +31,7 @@ from typing import Any, Iterator, Mapping, Sequence
 
 from alpc.version import __version__
 from alpc.analysis.design_metrics import METRICS, column_name, design_metrics
-from alpc.errors import ParameterError, ScenarioError, SolverError
+from alpc.errors import ParameterError, ScenarioError, SolverError, WorkerDiedError
 from alpc.parameters import SPECS_BY_NAME, ParameterSet, check_value, load_parameter_set
 from alpc.parameters.units import format_quantity
 from alpc.simulation import Scenario, simulate
@@ -174,9 +174,41 @@ def _die_with_parent(parent_pid: int) -> None:
         os._exit(1)
 
 
-def _init_worker(parent_pid: int) -> None:
+# Which design each local worker is running: a shared array, one slot per worker, holding the
+# design's position (-1 when idle). A worker that dies abruptly leaves its slot set; the others,
+# ended by the broken pool with SIGTERM, clear theirs first. So the parent can name the design
+# that was in the dead worker (the pool itself cannot tell).
+_SLOTS = None
+_SLOT = -1
+
+
+def _init_worker(parent_pid: int, slots=None, counter=None) -> None:
+    global _SLOTS, _SLOT
+    if slots is not None:
+        import signal
+
+        with counter.get_lock():
+            _SLOT, counter.value = counter.value, counter.value + 1
+        _SLOTS = slots
+
+        def _clear_and_exit(signum, frame):
+            _SLOTS[_SLOT] = -1
+            os._exit(128 + signum)
+
+        signal.signal(signal.SIGTERM, _clear_and_exit)
     _die_with_parent(parent_pid)
     warm_up()
+
+
+def _evaluate_tracked(task: DesignTask) -> dict[str, Any]:
+    """:func:`evaluate_design` with this worker's slot set to the design while it runs."""
+    if _SLOTS is not None:
+        _SLOTS[_SLOT] = task.design.position
+    try:
+        return evaluate_design(task)
+    finally:
+        if _SLOTS is not None:
+            _SLOTS[_SLOT] = -1
 
 
 def _run_serial(pending, scenario) -> Iterator[tuple[Design, dict]]:
@@ -185,20 +217,34 @@ def _run_serial(pending, scenario) -> Iterator[tuple[Design, dict]]:
         yield design, evaluate_design(DesignTask(design, scenario))
 
 
+def _worker_died(pool, slots, pending) -> WorkerDiedError:
+    pool.shutdown(wait=True, cancel_futures=True)  # the other workers are ended (and clear their slots)
+    by_position = {d.position: d for d in pending}
+    lost = [by_position[p] for p in slots[:] if p in by_position]
+    if lost:
+        named = "; ".join(f"design {d.design_id} ({_describe(d.changes)})" for d in lost)
+        what = f"while running {named}"
+    else:
+        what = "(the design it ran is unknown)"
+    return WorkerDiedError(f"a worker process died (killed, or crashed outside Python, e.g. out of memory) {what}; "
+                           f"the designs finished before are stored: run the same command with --resume to "
+                           f"continue from there")
+
+
 def _run_local(pending, scenario, workers: int) -> Iterator[tuple[Design, dict]]:
     warm_up()  # before forking: the workers inherit the loaded model
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    slots, counter = context.Array("q", [-1] * workers, lock=False), context.Value("i", 0)
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker,
-                               initargs=(os.getpid(),))
+                               initargs=(os.getpid(), slots, counter))
     try:
-        futures = {pool.submit(evaluate_design, DesignTask(d, scenario)): d for d in pending}
+        futures = {pool.submit(_evaluate_tracked, DesignTask(d, scenario)): d for d in pending}
         for future in as_completed(futures):
             try:
                 outcome = future.result()
             except BrokenProcessPool:
-                raise SolverError("a worker process died (killed or crashed outside Python); the finished "
-                                  "designs are stored: run again with --resume") from None
+                raise _worker_died(pool, slots, pending) from None
             yield futures[future], outcome
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
