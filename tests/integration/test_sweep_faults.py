@@ -158,3 +158,30 @@ def test_a_dying_worker_is_named_with_its_design_and_resume_continues(tmp_path, 
     monkeypatch.setattr(runner, "simulate", real)
     assert cli.main(argv + ["--resume"]) == 0
     assert [r["status"] for r in read_store(out)] == ["ok", "ok", "ok"]
+
+
+# ------------------------------------------------------------------------------ Dask scheduler
+
+
+def _closed_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]  # nothing listens once closed
+
+
+def test_unreachable_scheduler_fails_before_the_store_exists(tmp_path, capsys):
+    """Oracle: nothing listens on the port (bound, then closed). The sweep fails with exit 2 and
+    one line naming the address, within 10 s (it took 30 s before), and leaves no output folder
+    and no store behind."""
+    import time
+
+    spec = _spec(tmp_path, DYING)
+    out = tmp_path / "out"
+    address = f"tcp://127.0.0.1:{_closed_port()}"
+    started = time.monotonic()
+    code = cli.main(["sweep", str(spec), "--out", str(out), "--scheduler", address, "--no-progress"])
+    elapsed = time.monotonic() - started
+    err = _one_line(capsys)
+    assert code == 2 and address in err and "cannot reach" in err
+    assert elapsed < 10.0, elapsed
+    assert not out.exists()

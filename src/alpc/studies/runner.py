@@ -272,12 +272,39 @@ def _warm_up_plugin():
     return AlpcWarmUp()
 
 
-def _run_dask(pending, scenario, scheduler, dask_local) -> Iterator[tuple[Design, dict]]:
+CONNECT_TIMEOUT_S = 10.0  # reaching a scheduler; a live one answers in well under a second
+
+
+def connect_scheduler(scheduler: str):
+    """A ``distributed.Client`` of the scheduler at ``scheduler``, or one-line ScenarioError (exit 2)
+    within a few seconds when it cannot be reached: called before the store is created, so an
+    unreachable address leaves nothing behind."""
+    import socket
+    from urllib.parse import urlsplit
+
+    from distributed import Client
+
+    where = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
+    if where.scheme in ("tcp", "tls") and where.hostname:
+        try:  # a closed port or an unknown host is known at once, without Dask's retry loop
+            socket.create_connection((where.hostname, where.port or 8786), timeout=CONNECT_TIMEOUT_S).close()
+        except (OSError, ValueError) as exc:
+            raise ScenarioError(f"cannot reach the Dask scheduler {scheduler}: {exc}; start it (dask scheduler) "
+                                f"or check --scheduler") from None
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ScenarioError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
+
+
+def _run_dask(pending, scenario, scheduler, dask_local, client=None) -> Iterator[tuple[Design, dict]]:
     from distributed import Client, LocalCluster, as_completed as dask_completed
 
     cluster = None
     try:
-        if dask_local:
+        if client is not None:
+            pass
+        elif dask_local:
             cluster = LocalCluster(n_workers=dask_local, threads_per_worker=1, processes=True,
                                    dashboard_address=":0")
             client = Client(cluster)
@@ -362,11 +389,18 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
     columns = (["design_id"] + [parameter_column(n) for n in names] + [column_name(m) for m, _, _ in METRICS]
                + list(RESULT_COLUMNS))
     started = time.perf_counter()
-    store, runs = None, iter(())
+    store, runs, client = None, iter(()), None
+    if scheduler:  # before the store: an unreachable scheduler must leave nothing behind
+        client = connect_scheduler(scheduler)
     if out_dir is not None:
         from alpc.studies.store import SweepStore
 
-        store = SweepStore(out_dir, sweep_fingerprint(base, prepared, scenario), len(prepared), resume)
+        try:
+            store = SweepStore(out_dir, sweep_fingerprint(base, prepared, scenario), len(prepared), resume)
+        except BaseException:
+            if client is not None:
+                client.close()
+            raise
     try:
         rows = store.rows() if store else {}
         resumed = len(rows)
@@ -384,7 +418,7 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
         if not pending:
             pass
         elif scheduler or dask_local:
-            runs = _run_dask(pending, scenario, scheduler, dask_local)
+            runs, client = _run_dask(pending, scenario, scheduler, dask_local, client), None
         elif workers == 1 or len(pending) == 1:
             runs = _run_serial(pending, scenario)
         else:
@@ -404,6 +438,8 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
     finally:
         if hasattr(runs, "close"):
             runs.close()  # stops the workers when the sweep ends early
+        if client is not None:  # connected but not handed to _run_dask (nothing pending)
+            client.close()
         if store:
             store.close()
     frame = pd.DataFrame([rows[d.position] for d in prepared], columns=columns)
