@@ -185,3 +185,102 @@ def test_unreachable_scheduler_fails_before_the_store_exists(tmp_path, capsys):
     assert code == 2 and address in err and "cannot reach" in err
     assert elapsed < 10.0, elapsed
     assert not out.exists()
+
+
+# ------------------------------------------------------------------------------ the store's disk
+# The tests run as root, where a read-only folder (chmod) does not stop writes; so the unwritable
+# paths are a file where the folder is expected and a path under /proc, and a full disk is
+# simulated at the sqlite3 boundary (the connection raises what SQLite raises when the disk is
+# full).
+
+
+@pytest.mark.parametrize("where", ["a file", "/proc"])
+def test_unusable_out_is_one_line_exit_2(tmp_path, capsys, where):
+    """Oracle: the issue's contract: exit 2, one line naming the path and the OS error, no
+    traceback, nothing created."""
+    spec = _spec(tmp_path, DYING)
+    if where == "a file":
+        out = tmp_path / "taken"
+        out.write_text("not a folder")
+    else:
+        out = Path("/proc/alpc-no-such-folder/out")
+    code = cli.main(["sweep", str(spec), "--out", str(out), "--workers", "1", "--no-progress"])
+    err = _one_line(capsys)
+    assert code == 2 and str(out) in err and "Traceback" not in err
+    assert ("File exists" in err or "Not a directory" in err) if where == "a file" else \
+        ("No such file" in err or "denied" in err or "not permitted" in err)
+    if where == "a file":
+        assert out.read_text() == "not a folder"
+
+
+class _FullDisk:
+    """A sqlite3 connection whose disk fills after ``room`` stored runs."""
+
+    def __init__(self, real, room):
+        self._real, self._room = real, room
+
+    def execute(self, sql, *args):
+        if sql.startswith("INSERT INTO runs"):
+            if self._room <= 0:
+                raise sqlite3.OperationalError("database or disk is full")
+            self._room -= 1
+        return self._real.execute(sql, *args)
+
+    def __getattr__(self, name):
+        return getattr(self._real, name)
+
+    def __enter__(self):
+        self._real.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self._real.__exit__(*exc)
+
+
+def test_full_disk_is_one_line_and_the_sweep_resumes(tmp_path, capsys, monkeypatch):
+    """Oracle: with room for 2 rows, the third design cannot be stored: exit 2, one line naming the
+    store's path, the SQLite error and --resume; the 2 rows are intact, no table is written (nothing
+    half-written); with the disk freed, --resume runs only the third design and every row is ok."""
+    import alpc.studies.store as store
+
+    real_connect = sqlite3.connect
+    monkeypatch.setattr(store.sqlite3, "connect", lambda *a, **k: _FullDisk(real_connect(*a, **k), 2))
+    spec = _spec(tmp_path, DYING)
+    out = tmp_path / "out"
+    argv = ["sweep", str(spec), "--out", str(out), "--workers", "1", "--no-progress"]
+    assert cli.main(argv) == 2
+    err = _one_line(capsys)
+    assert str(out / "sweep-store.sqlite") in err and "disk is full" in err and "--resume" in err
+    monkeypatch.setattr(store.sqlite3, "connect", real_connect)
+    assert [r["position"] for r in read_store(out)] == [0, 1]
+    assert not (out / "sweep.csv").exists() and not (out / "sweep.parquet").exists()
+    assert cli.main(argv + ["--resume"]) == 0
+    assert "2 taken from the store; 1 run" in capsys.readouterr().out
+    assert [r["status"] for r in read_store(out)] == ["ok", "ok", "ok"]
+
+
+def test_full_disk_while_writing_the_tables(tmp_path, capsys, monkeypatch):
+    """Oracle: the OS error ENOSPC raised by the parquet writer (as on a full disk) gives exit 2
+    and one line naming the folder and "No space left on device"; no partial sweep.parquet (nor
+    its temporary file) is left; every design is in the store, and --resume writes the tables
+    running nothing."""
+    import errno
+
+    real = pd.DataFrame.to_parquet
+
+    def full(self, path, *args, **kwargs):
+        Path(path).write_bytes(b"PAR1 half")
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+    monkeypatch.setattr(pd.DataFrame, "to_parquet", full)
+    spec = _spec(tmp_path, DYING)
+    out = tmp_path / "out"
+    argv = ["sweep", str(spec), "--out", str(out), "--workers", "1", "--no-progress"]
+    assert cli.main(argv) == 2
+    err = _one_line(capsys)
+    assert str(out) in err and "No space left on device" in err and "--resume" in err
+    assert not (out / "sweep.parquet").exists() and not list(out.glob(".*.tmp"))
+    assert len(read_store(out)) == 3
+    monkeypatch.setattr(pd.DataFrame, "to_parquet", real)
+    assert cli.main(argv + ["--resume"]) == 0
+    assert "0 run" in capsys.readouterr().out and len(pd.read_parquet(out / "sweep.parquet")) == 3

@@ -80,7 +80,11 @@ def cmd_sweep(args) -> int:
         print(f"alpc sweep: interrupted; {done} of {len(spec.designs)} designs are stored in {args.out}: "
               f"continue with --resume", file=sys.stderr)
         return 130
-    shutil.copyfile(args.spec, Path(args.out) / "sweep-spec.toml")
+    try:
+        shutil.copyfile(args.spec, Path(args.out) / "sweep-spec.toml")
+    except OSError as exc:
+        raise ScenarioError(f"cannot copy the spec into {args.out}: {exc.strerror or exc}; the tables are "
+                            f"written") from None
     ok = int((frame["status"] == "ok").sum())
     failed = frame[frame["status"] != "ok"]
     invalid = int((frame["status"] == "invalid").sum())

@@ -446,7 +446,12 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
     frame.attrs.update(resumed=resumed, ran=len(pending),
                        seconds=time.perf_counter() - started)
     if out_dir is not None:
-        _write_tables(frame, Path(out_dir), base, scenario, names)
+        try:
+            _write_tables(frame, Path(out_dir), base, scenario, names)
+        except OSError as exc:  # each table is replaced atomically: the old one or none stays
+            reason = f"{exc.strerror} ({exc.filename})" if exc.strerror else str(exc)
+            raise ScenarioError(f"cannot write the sweep tables in {out_dir}: {reason}; every design is stored: "
+                                f"run the same command with --resume to write them") from None
     return frame
 
 

@@ -47,9 +47,15 @@ class SweepStore:
 
     def __init__(self, out_dir, fingerprint: str, n_designs: int, resume: bool):
         self.path = Path(out_dir) / STORE_NAME
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._lock = _lock(self.path.with_suffix(".lock"), out_dir)
-        self.db = sqlite3.connect(self.path, isolation_level=None, timeout=30.0)
+        self._lock = None
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._lock = _lock(self.path.with_suffix(".lock"), out_dir)
+            self.db = sqlite3.connect(self.path, isolation_level=None, timeout=30.0)
+        except (OSError, sqlite3.Error) as exc:
+            if self._lock is not None:
+                self._lock.close()
+            raise ScenarioError(f"--out {out_dir}: cannot create the sweep store there: {_reason(exc)}") from None
         try:
             self.db.execute("PRAGMA journal_mode=WAL")
             self.db.execute("PRAGMA synchronous=NORMAL")  # durable against a killed process
@@ -73,6 +79,9 @@ class SweepStore:
             last = self.db.execute("SELECT value FROM meta WHERE key = 'sessions'").fetchone()
             self.session = int(last[0]) + 1 if last else 1
             self.db.execute("INSERT OR REPLACE INTO meta VALUES ('sessions', ?)", (str(self.session),))
+        except sqlite3.OperationalError as exc:  # read-only, full disk, locked: not a damaged file
+            self.close()
+            raise ScenarioError(f"cannot use the sweep store {self.path}: {_reason(exc)}") from None
         except sqlite3.DatabaseError as exc:
             self.close()
             raise ScenarioError(f"{self.path} is not a usable sweep store: {exc}") from None
@@ -87,7 +96,8 @@ class SweepStore:
         self.close()
 
     def close(self) -> None:
-        self.db.close()
+        if getattr(self, "db", None) is not None:
+            self.db.close()
         if self._lock is not None:
             self._lock.close()  # releases the flock
             self._lock = None
@@ -98,11 +108,26 @@ class SweepStore:
                 self.db.execute("SELECT position, row FROM runs ORDER BY position")}
 
     def add(self, position: int, row: dict) -> None:
-        """Store one finished design (one transaction)."""
-        with self.db:
-            self.db.execute("INSERT INTO runs VALUES (?, ?, ?, ?, ?, ?)",
-                            (position, row["design_id"], row["status"], self.session, time.time(),
-                             json.dumps(row)))
+        """Store one finished design (one transaction: on a failed write, e.g. a full disk, it is
+        rolled back, the rows stored before stay, and a ScenarioError says to resume)."""
+        try:
+            with self.db:
+                self.db.execute("INSERT INTO runs VALUES (?, ?, ?, ?, ?, ?)",
+                                (position, row["design_id"], row["status"], self.session, time.time(),
+                                 json.dumps(row)))
+        except sqlite3.OperationalError as exc:
+            stored = self.db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+            raise ScenarioError(f"cannot write the sweep store {self.path}: {_reason(exc)}; the {stored} designs "
+                                f"stored before are kept: free the disk (or fix the folder) and run the same "
+                                f"command with --resume") from None
+
+
+def _reason(exc: BaseException) -> str:
+    """The OS's words for an error: "[Errno 28] No space left on device: 'x'" -> "No space left on
+    device", SQLite's message as it is."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror + (f" ({exc.filename})" if exc.filename else "")
+    return str(exc)
 
 
 def _lock(path: Path, out_dir):
