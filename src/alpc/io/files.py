@@ -26,3 +26,6 @@ def read_config(path, what: str, error: type[Exception]) -> dict:
         return json.loads(text) if is_json else tomllib.loads(text)
     except (ValueError, tomllib.TOMLDecodeError) as exc:
         raise error(f"{what} is not valid {'JSON' if is_json else 'TOML'}: {exc}") from None
+    except RecursionError:  # the parsers recurse per nested [ or {: thousands of them exhaust the stack
+        raise error(f"{what} is nested too deeply (thousands of levels of arrays or inline tables); "
+                    f"a parameter file or spec needs no more than a few") from None

@@ -100,12 +100,20 @@ def check_value(name: str, raw: Any, origin: str = "", numbers_are_si: bool = Tr
     return value
 
 
-def _flatten(data: Mapping, origin: str, prefix: str = "") -> dict[str, Any]:
+MAX_DEPTH = 8  # tables in a parameter file: [converter] stroke is depth 2; "a.b.c..." 5,000 deep is not a file
+# [source] keys: the provenance a set carries; a calibration adds calibrated_from and calibration_*
+SOURCE_KEYS = ("extends", "name", "title", "citation", "notes", "reconstruction", "calibrated_from")
+
+
+def _flatten(data: Mapping, origin: str, prefix: str = "", depth: int = 1) -> dict[str, Any]:
+    if depth > MAX_DEPTH:
+        raise ParameterError(f"parameter file {origin} is nested too deeply at {prefix[:60]}...: parameters are "
+                             f"[table] key = value, at most {MAX_DEPTH} levels")
     flat = {}
     for key, value in data.items():
         name = f"{prefix}{key}"
         if isinstance(value, Mapping):
-            flat.update(_flatten(value, origin, prefix=f"{name}."))
+            flat.update(_flatten(value, origin, prefix=f"{name}.", depth=depth + 1))
         else:
             flat[name] = value
     return flat
@@ -289,11 +297,43 @@ def _read_toml(path: Path, origin: str) -> dict:
     return read_config(path, f"parameter file {origin}", ParameterError)
 
 
-def _from_data(data: dict, origin: str, default_name: str, _seen: tuple = ()) -> ParameterSet:
+def _check_source_keys(source: dict, origin: str) -> None:
+    for key in source:
+        if key in SOURCE_KEYS or str(key).startswith("calibration_"):
+            continue
+        close = difflib.get_close_matches(str(key), SOURCE_KEYS, n=2, cutoff=0.6)
+        hint = f"; did you mean {', '.join(close)}?" if close else f"; expected {', '.join(SOURCE_KEYS)}"
+        raise ParameterError(f"unknown key {key!r} in [source] of {origin}{hint}")
+
+
+def _resolve_extends(extends, folder: Path | None, origin: str) -> str:
+    """The set named by ``extends``: a built-in name as it is, a relative file path against
+    ``folder``, the folder of the file that names it (not the current folder)."""
+    if not isinstance(extends, str) or not extends.strip():
+        raise ParameterError(f"[source] extends = {extends!r} in {origin} must be a parameter set name or a .toml file")
+    if not extends.endswith(".toml") and (SETS_DIR / f"{extends}.toml").exists():
+        return extends
+    path = Path(extends)
+    if not path.is_absolute() and folder is not None:
+        path = folder / path
+    return str(path)
+
+
+def _identity(name_or_path: str) -> str:
+    """What a set is, for cycle detection: a built-in name or a file's resolved path."""
+    text = str(name_or_path)
+    if not text.endswith(".toml") and (SETS_DIR / f"{text}.toml").exists():
+        return f"built-in:{text}"
+    return str(Path(text).resolve())
+
+
+def _from_data(data: dict, origin: str, default_name: str, _seen: tuple = (),
+               folder: Path | None = None) -> ParameterSet:
     source = dict(data.pop("source", {}) or {})
     provenance = data.pop("provenance", {}) or {}
     if not isinstance(source, dict) or not isinstance(provenance, dict):
         raise ParameterError(f"[source] and [provenance] in {origin} must be tables")
+    _check_source_keys(source, origin)
     for name in provenance:
         if name not in SPECS_BY_NAME:
             raise _unknown(name, f"{origin} [provenance]")
@@ -305,9 +345,7 @@ def _from_data(data: dict, origin: str, default_name: str, _seen: tuple = ()) ->
     if extends is None:
         base_values, base_origins, base_provenance = {}, {}, {}
     else:
-        if extends in _seen:
-            raise ParameterError(f"parameter set {origin} extends {extends!r} in a cycle")
-        base = load_parameter_set(extends, _seen=_seen + (default_name,))
+        base = load_parameter_set(_resolve_extends(extends, folder, origin), _seen=_seen)
         base_values, base_origins, base_provenance = dict(base.values), dict(base.origins), dict(base.provenance)
         merged_source = dict(base.source)
         merged_source.update(source)
@@ -335,14 +373,21 @@ def load_parameter_set(name_or_path: str | Path = "paper", _seen: tuple = ()) ->
     what differs; a user file without ``extends`` must give every parameter.
     """
     text = str(name_or_path)
+    # _seen: the chain of (identity, shown name) being loaded through `extends`, for cycles
+    identity = _identity(text)
+    if any(i == identity for i, _ in _seen):
+        chain = " -> ".join([shown for _, shown in _seen] + [text])
+        raise ParameterError(f"parameter files extend each other in a cycle: {chain}; one of them must "
+                             f"extend a built-in set (extends = \"paper\") instead")
+    _seen = _seen + ((identity, text),)
     builtin = SETS_DIR / f"{text}.toml"
     if not text.endswith(".toml") and builtin.exists():
-        return _from_data(_read_toml(builtin, f"built-in set {text}"), f"built-in set {text}", text, _seen)
+        return _from_data(_read_toml(builtin, f"built-in set {text}"), f"built-in set {text}", text, _seen, SETS_DIR)
     path = Path(text)
     if not text.endswith(".toml") and not path.exists():
         raise ParameterError(f"{text!r} is neither a built-in parameter set ({', '.join(builtin_set_names())}) "
                              f"nor an existing .toml file{suggest_set(text)}")
-    return _from_data(_read_toml(path, str(path)), str(path), path.stem, _seen)
+    return _from_data(_read_toml(path, str(path)), str(path), path.stem, _seen, path.parent)
 
 
 def parse_assignment(text: str, option: str = "--set") -> tuple[str, str]:
