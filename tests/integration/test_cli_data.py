@@ -110,6 +110,8 @@ BAD = {
                              ["m.toml", "does not exist"]),
     "bad sensor option": (lambda p: ["--data", DATA, "--free", "load.damping", "--flow-lag", "fast"],
                           ["--flow-lag", "fast"]),
+    "bare sensor time": (lambda p: ["--data", DATA, "--free", "load.damping", "--flow-lag", "50"],
+                         ["--flow-lag", "no unit"]),  # 50 is not 50 s: a time says its unit
 }
 
 

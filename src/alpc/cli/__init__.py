@@ -13,7 +13,7 @@ import argparse
 import re
 import sys
 
-from alpc.cli import data, params, simulate, study, sweep
+from alpc.cli import data, options, params, simulate, study, sweep
 from alpc.errors import AlpcError, SolverError
 
 EXIT_BAD_INPUT, EXIT_SOLVER, EXIT_INTERRUPTED = 2, 3, 130
@@ -56,6 +56,7 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(attach_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
+        options.check_out(args)
         return args.func(args)
     except SolverError as exc:
         print(f"alpc: solver error: {exc}", file=sys.stderr)

@@ -41,3 +41,12 @@ def load_parameters(args):
     if changes:
         pset = pset.with_values(changes, origin="--set", numbers_are_si=False)
     return pset
+
+
+def check_out(args) -> None:
+    """Refuse an empty ``--out`` (it would write into the current folder) for every command that
+    has the option; called once by :func:`alpc.cli.main` after parsing."""
+    from alpc.errors import ScenarioError
+
+    if isinstance(getattr(args, "out", None), str) and not args.out.strip():
+        raise ScenarioError("--out is empty; name an output folder (use --out . to write into the current folder)")

@@ -397,4 +397,6 @@ def parse_assignment(text: str, option: str = "--set") -> tuple[str, str]:
     if not sep or not name.strip() or not value.strip():
         example = " e.g. converter.stroke=1100mm" if option == "--set" else ""
         raise ParameterError(f"{option} {text!r} must look like NAME=VALUE{',' if example else ''}{example}")
+    if "=" in value:  # "converter.stroke=900mm=1": not a value (it was read as 900 mm)
+        raise ParameterError(f"{option} {text!r} has more than one '='; give one NAME=VALUE per {option}")
     return name.strip(), value.strip()

@@ -58,6 +58,19 @@ def registry():
     return ureg
 
 
+# The longest value text read: "0.000123456789 m^3/(s*Pa)" is 25 characters. Far longer text is
+# no quantity anyone means, and pint's parser is superlinear in it (a 100,000-digit number took
+# 98 s), so it is refused before parsing; every value (files, --set, sweep specs, times) passes here.
+MAX_VALUE_CHARS = 100
+
+
+def check_value_text(text: str, label: str, error=ParameterError, where: str = "") -> None:
+    """Refuse value text longer than :data:`MAX_VALUE_CHARS` before it reaches the parser."""
+    if len(text) > MAX_VALUE_CHARS:
+        raise error(f"{label} = {text[:12]!r}... is {len(text)} characters long; a value has at most "
+                    f"{MAX_VALUE_CHARS}{where}")
+
+
 LPM_PER_M3S = 6e4  # (m^3/s) -> (L/min)
 RPM_PER_RADS = 60.0 / (2.0 * math.pi)  # (rad/s) -> (r/min)
 
@@ -78,9 +91,14 @@ def to_si(text_or_number, spec, origin: str) -> float:
             raise ParameterError(
                 f"{spec.name} = {text_or_number!r} has no unit; expected a quantity like "
                 f"\"{text_or_number} {spec.display_unit}\"{where}")
-        return float(text_or_number)
+        try:
+            return float(text_or_number)
+        except OverflowError:  # an integer of 310 digits or more
+            raise ParameterError(f"{spec.name} = {str(text_or_number)[:10]}... is too large ({len(str(text_or_number))} "
+                                 f"digits){where}") from None
     if not isinstance(text_or_number, str):
         raise ParameterError(f"{spec.name} = {text_or_number!r} is not a number or a quantity string{where}")
+    check_value_text(text_or_number.strip(), spec.name, ParameterError, where)
     text = normalise_unit_text(text_or_number.strip())
     ureg = registry()
     try:
@@ -140,7 +158,9 @@ def to_seconds(value, label: str, error=ParameterError) -> float:
     if shown in ("0", "0.0", "0.", "-0", "+0") or (isinstance(value, (int, float)) and value == 0):
         return 0.0
     if isinstance(value, (int, float)):
+        check_value_text(shown, label, error)  # a 310-digit integer: no float, no :g
         raise error(f"{label} = {value!r} has no unit; write \"{value:g} s\" (a time such as 20s or 500ms)")
+    check_value_text(shown, label, error)
     try:
         quantity = registry().Quantity(shown)
     except Exception:
