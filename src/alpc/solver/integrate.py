@@ -11,6 +11,10 @@ no partial result is returned.
 from __future__ import annotations
 
 import ctypes
+import logging
+import os
+import re
+import tempfile
 import time as _time
 from dataclasses import dataclass, field
 
@@ -45,6 +49,12 @@ class SolverOutput:
     reversal_quadratures: list = field(default_factory=list)  # quadratures at each reversal
     quadratures: np.ndarray = None    # final quadratures (layout.QUADRATURES)
     statistics: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)   # CVODE's own messages (never printed on stdout)
+
+
+_LOG = logging.getLogger("alpc.solver")
+# "[WARNING][rank 0][/path/cvode.c:1516][CVode] Internal t = ..." -> ("WARNING", "CVode", "Internal t = ...")
+_SUNDIALS_LINE = re.compile(r"^\[(\w+)\]\[rank \d+\]\[[^\]]*\]\[(\w+)\] (.*)$")
 
 
 def _modes_text(P) -> str:
@@ -68,6 +78,7 @@ class _Cvode:
         if libs["core"].SUNContext_Create(0, ctypes.byref(self.ctx)) != 0:
             raise SolverError("SUNDIALS could not create its context")
         libs["core"].SUNContext_ClearErrHandlers(self.ctx)  # our own messages replace its stderr output
+        self._route_messages()
         self.buffer = buffer
         n = _callbacks.N_INTEGRATED
         self.y = self.nv.N_VNew_Serial(n, self.ctx)
@@ -98,6 +109,43 @@ class _Cvode:
             self.close()
             raise SolverError(f"CVODE set-up failed (flags {checks})")
         self.totals = dict.fromkeys(_STAT_NAMES, 0)
+
+    def _route_messages(self):
+        """Send the context's SUNLogger output (stdout by default) to a private file, read back
+        by :meth:`messages` into the error report or the log."""
+        self.log_path, self._messages = None, None
+        logger = ctypes.c_void_p()
+        core = self.libs["core"]
+        if core.SUNContext_GetLogger(self.ctx, ctypes.byref(logger)) != 0 or not logger.value:
+            return
+        try:
+            fd, path = tempfile.mkstemp(prefix="alpc-cvode-", suffix=".log")
+            os.close(fd)
+        except OSError:  # no writable temporary folder: drop the messages rather than print them
+            path = os.devnull
+        name = path.encode()
+        for setter in ("SUNLogger_SetWarningFilename", "SUNLogger_SetErrorFilename",
+                       "SUNLogger_SetInfoFilename", "SUNLogger_SetDebugFilename"):
+            getattr(core, setter)(logger, name)
+        self.log_path = None if path == os.devnull else path
+
+    def messages(self) -> list[str]:
+        """CVODE's messages of this run ("CVode WARNING: Internal t = ..."), once the context is
+        freed (which flushes and closes the file)."""
+        if self._messages is None:
+            lines = []
+            if self.log_path:
+                try:
+                    with open(self.log_path, encoding="utf-8", errors="replace") as handle:
+                        lines = [line.rstrip("\n") for line in handle if line.strip()]
+                    os.unlink(self.log_path)
+                except OSError:
+                    pass
+            self._messages = []
+            for line in lines:
+                match = _SUNDIALS_LINE.match(line)
+                self._messages.append(f"{match.group(2)} {match.group(1)}: {match.group(3)}" if match else line)
+        return self._messages
 
     def collect_statistics(self):
         """Add CVODE's counters to the running totals (CVodeReInit resets them)."""
@@ -178,13 +226,27 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
                     f"{FLAG_TEXT.get(flag, f'CVODE flag {flag}')}; {ADVICE}")
         solver.collect_statistics()
         out.quadratures = solver.q_view.copy()
+    except SolverError as exc:
+        solver.close()
+        raise SolverError(f"{exc}{_cvode_said(solver.messages())}") from None
     finally:
         solver.close()
+    out.warnings = solver.messages()
+    for message in out.warnings:
+        _LOG.info("%s", message)
     out.statistics = dict(solver.totals, events=len(out.trigger_times) + len(out.reversal_times),
                           reversals=len(out.reversal_times), wall_time_s=_time.perf_counter() - started)
     if not np.all(np.isfinite(Y)):
-        raise SolverError(f"solver returned non-finite states with {_modes_text(P)}; {ADVICE}")
+        raise SolverError(f"solver returned non-finite states with {_modes_text(P)}; {ADVICE}"
+                          f"{_cvode_said(out.warnings)}")
     return out
+
+
+def _cvode_said(messages: list[str]) -> str:
+    """"; CVODE warned 5 times, last: ..." for an error report, or ""."""
+    if not messages:
+        return ""
+    return f"; CVODE warned {len(messages)} time{'s' if len(messages) > 1 else ''}, last: {messages[-1]}"
 
 
 def _reverse(solver, P, t, out):

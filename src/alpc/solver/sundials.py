@@ -74,6 +74,13 @@ def libraries():
     sig(core.SUNContext_Create, c_int, c_int, ctypes.POINTER(vp))
     sig(core.SUNContext_Free, c_int, ctypes.POINTER(vp))
     sig(core.SUNContext_ClearErrHandlers, c_int, vp)
+    # CVODE's warnings ("t + h = t ...") and logged errors go through the context's SUNLogger,
+    # which writes them to stdout by default; they are sent to a file instead (integrate.py)
+    sig(core.SUNContext_GetLogger, c_int, vp, ctypes.POINTER(vp))
+    sig(core.SUNLogger_SetWarningFilename, c_int, vp, ctypes.c_char_p)
+    sig(core.SUNLogger_SetErrorFilename, c_int, vp, ctypes.c_char_p)
+    sig(core.SUNLogger_SetInfoFilename, c_int, vp, ctypes.c_char_p)
+    sig(core.SUNLogger_SetDebugFilename, c_int, vp, ctypes.c_char_p)
     sig(nv.N_VNew_Serial, vp, c_int64, vp)
     sig(nv.N_VDestroy, None, vp)
     sig(nv.N_VGetArrayPointer, ctypes.POINTER(c_double), vp)
