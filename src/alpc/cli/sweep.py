@@ -94,6 +94,7 @@ def cmd_sweep(args) -> int:
           f"{len(failed) - invalid} failed, {invalid} invalid{resumed}; {attrs['ran']} run in {attrs['seconds']:.1f} s")
     if len(failed):
         first = failed.iloc[0]
-        print(f"  first failure: design {first['design_id']}: {first['message']}", file=sys.stderr)
+        what = "first invalid design" if first["status"] == "invalid" else "first failure"
+        print(f"  {what}: design {first['design_id']}: {first['message']}", file=sys.stderr)
     print(f"  wrote {args.out}/sweep.csv, sweep.parquet, sweep.json")
     return 0
