@@ -88,12 +88,32 @@ def _check_range(spec: ParameterSpec, value, origin: str) -> None:
     raise ParameterError(f"{spec.name} = {shown} must be {spec.range_text()}{where}")
 
 
-def _flatten(data: Mapping, origin: str, prefix: str = "") -> dict[str, Any]:
+def check_value(name: str, raw: Any, origin: str = "", numbers_are_si: bool = True):
+    """One value of parameter ``name`` -> its stored form, checked against the parameter's own
+    unit and allowed range only (not against the rules between parameters, which need a whole
+    set): what a sweep range is checked with before its designs are built."""
+    spec = SPECS_BY_NAME.get(name)
+    if spec is None:
+        raise _unknown(name, origin)
+    value = _convert(spec, raw, origin, numbers_are_si)
+    _check_range(spec, value, origin)
+    return value
+
+
+MAX_DEPTH = 8  # tables in a parameter file: [converter] stroke is depth 2; "a.b.c..." 5,000 deep is not a file
+# [source] keys: the provenance a set carries; a calibration adds calibrated_from and calibration_*
+SOURCE_KEYS = ("extends", "name", "title", "citation", "notes", "reconstruction", "calibrated_from")
+
+
+def _flatten(data: Mapping, origin: str, prefix: str = "", depth: int = 1) -> dict[str, Any]:
+    if depth > MAX_DEPTH:
+        raise ParameterError(f"parameter file {origin} is nested too deeply at {prefix[:60]}...: parameters are "
+                             f"[table] key = value, at most {MAX_DEPTH} levels")
     flat = {}
     for key, value in data.items():
         name = f"{prefix}{key}"
         if isinstance(value, Mapping):
-            flat.update(_flatten(value, origin, prefix=f"{name}."))
+            flat.update(_flatten(value, origin, prefix=f"{name}.", depth=depth + 1))
         else:
             flat[name] = value
     return flat
@@ -236,25 +256,32 @@ def _validate(pset: ParameterSet) -> None:
     for spec in SPECS:
         _check_range(spec, values[spec.name], pset.origins.get(spec.name, ""))
 
-    def fail(name, message):
+    def fail(name, message, *others):
+        # blame where the rule was broken: the origin of a parameter changed from the base
+        # (a --set, a sweep design), not the base set that only supplied the other value
         origin = pset.origins.get(name, "")
+        if name not in pset.changes:
+            origin = next((pset.origins.get(o, "") for o in others if o in pset.changes), origin)
         where = f" (from {origin})" if origin else ""
         raise ParameterError(f"{name} = {pset.quantity_text(name)} {message}{where}")
 
     if values["friction.coulomb"] > values["friction.static"]:
-        fail("friction.coulomb", f"must not exceed friction.static = {pset.quantity_text('friction.static')}")
+        fail("friction.coulomb", f"must not exceed friction.static = {pset.quantity_text('friction.static')}",
+             "friction.static")
     if values["motor.coulomb_torque"] > values["motor.breakout_torque"]:
         fail("motor.coulomb_torque",
-             f"must not exceed motor.breakout_torque = {pset.quantity_text('motor.breakout_torque')}")
+             f"must not exceed motor.breakout_torque = {pset.quantity_text('motor.breakout_torque')}",
+             "motor.breakout_torque")
     if values["valve.switch_margin"] >= 0.5 * values["converter.stroke"]:
         fail("valve.switch_margin", f"must be less than half of converter.stroke = "
-                                    f"{pset.quantity_text('converter.stroke')}")
+                                    f"{pset.quantity_text('converter.stroke')}", "converter.stroke")
     if values["hydraulics.vapour_pressure"] >= values["ambient.pressure"]:
         fail("hydraulics.vapour_pressure", f"must be below ambient.pressure = {pset.quantity_text('ambient.pressure')}"
                                            " (the entrained air is measured from it)")
     if values["converter.area_ratio_definition"] == "per_piston" and values["converter.area_ratio"] <= 2.0:
         fail("converter.area_ratio", "must be > 2 with area_ratio_definition = per_piston "
-                                     "(the static intensification n/2 must exceed 1)")
+                                     "(the static intensification n/2 must exceed 1)",
+             "converter.area_ratio_definition")
     from alpc.parameters.geometry import bore_areas, effective_areas
 
     A_p, A_h = bore_areas(values)
@@ -264,18 +291,52 @@ def _validate(pset: ParameterSet) -> None:
             side = name[-1]
             fail(f"converter.{bore}_rod_diameter_{side}",
                  f"leaves {area / rod:.0%} of the {bore} bore area; the rod must be thinner than the bore "
-                 f"({math.sqrt(4 * rod / math.pi) * 1e3:.4g} mm)")
+                 f"({math.sqrt(4 * rod / math.pi) * 1e3:.4g} mm)",
+                 f"converter.{bore}_bore", "converter.area_ratio", "converter.area_ratio_mode",
+                 "converter.area_ratio_definition")
 
 
 def _read_toml(path: Path, origin: str) -> dict:
     return read_config(path, f"parameter file {origin}", ParameterError)
 
 
-def _from_data(data: dict, origin: str, default_name: str, _seen: tuple = ()) -> ParameterSet:
+def _check_source_keys(source: dict, origin: str) -> None:
+    for key in source:
+        if key in SOURCE_KEYS or str(key).startswith("calibration_"):
+            continue
+        close = difflib.get_close_matches(str(key), SOURCE_KEYS, n=2, cutoff=0.6)
+        hint = f"; did you mean {', '.join(close)}?" if close else f"; expected {', '.join(SOURCE_KEYS)}"
+        raise ParameterError(f"unknown key {key!r} in [source] of {origin}{hint}")
+
+
+def _resolve_extends(extends, folder: Path | None, origin: str) -> str:
+    """The set named by ``extends``: a built-in name as it is, a relative file path against
+    ``folder``, the folder of the file that names it (not the current folder)."""
+    if not isinstance(extends, str) or not extends.strip():
+        raise ParameterError(f"[source] extends = {extends!r} in {origin} must be a parameter set name or a .toml file")
+    if not extends.endswith(".toml") and (SETS_DIR / f"{extends}.toml").exists():
+        return extends
+    path = Path(extends)
+    if not path.is_absolute() and folder is not None:
+        path = folder / path
+    return str(path)
+
+
+def _identity(name_or_path: str) -> str:
+    """What a set is, for cycle detection: a built-in name or a file's resolved path."""
+    text = str(name_or_path)
+    if not text.endswith(".toml") and (SETS_DIR / f"{text}.toml").exists():
+        return f"built-in:{text}"
+    return str(Path(text).resolve())
+
+
+def _from_data(data: dict, origin: str, default_name: str, _seen: tuple = (),
+               folder: Path | None = None) -> ParameterSet:
     source = dict(data.pop("source", {}) or {})
     provenance = data.pop("provenance", {}) or {}
     if not isinstance(source, dict) or not isinstance(provenance, dict):
         raise ParameterError(f"[source] and [provenance] in {origin} must be tables")
+    _check_source_keys(source, origin)
     for name in provenance:
         if name not in SPECS_BY_NAME:
             raise _unknown(name, f"{origin} [provenance]")
@@ -287,9 +348,7 @@ def _from_data(data: dict, origin: str, default_name: str, _seen: tuple = ()) ->
     if extends is None:
         base_values, base_origins, base_provenance = {}, {}, {}
     else:
-        if extends in _seen:
-            raise ParameterError(f"parameter set {origin} extends {extends!r} in a cycle")
-        base = load_parameter_set(extends, _seen=_seen + (default_name,))
+        base = load_parameter_set(_resolve_extends(extends, folder, origin), _seen=_seen)
         base_values, base_origins, base_provenance = dict(base.values), dict(base.origins), dict(base.provenance)
         merged_source = dict(base.source)
         merged_source.update(source)
@@ -317,14 +376,21 @@ def load_parameter_set(name_or_path: str | Path = "paper", _seen: tuple = ()) ->
     what differs; a user file without ``extends`` must give every parameter.
     """
     text = str(name_or_path)
+    # _seen: the chain of (identity, shown name) being loaded through `extends`, for cycles
+    identity = _identity(text)
+    if any(i == identity for i, _ in _seen):
+        chain = " -> ".join([shown for _, shown in _seen] + [text])
+        raise ParameterError(f"parameter files extend each other in a cycle: {chain}; one of them must "
+                             f"extend a built-in set (extends = \"paper\") instead")
+    _seen = _seen + ((identity, text),)
     builtin = SETS_DIR / f"{text}.toml"
     if not text.endswith(".toml") and builtin.exists():
-        return _from_data(_read_toml(builtin, f"built-in set {text}"), f"built-in set {text}", text, _seen)
+        return _from_data(_read_toml(builtin, f"built-in set {text}"), f"built-in set {text}", text, _seen, SETS_DIR)
     path = Path(text)
     if not text.endswith(".toml") and not path.exists():
         raise ParameterError(f"{text!r} is neither a built-in parameter set ({', '.join(builtin_set_names())}) "
                              f"nor an existing .toml file{suggest_set(text)}")
-    return _from_data(_read_toml(path, str(path)), str(path), path.stem, _seen)
+    return _from_data(_read_toml(path, str(path)), str(path), path.stem, _seen, path.parent)
 
 
 def parse_assignment(text: str, option: str = "--set") -> tuple[str, str]:
@@ -334,4 +400,6 @@ def parse_assignment(text: str, option: str = "--set") -> tuple[str, str]:
     if not sep or not name.strip() or not value.strip():
         example = " e.g. converter.stroke=1100mm" if option == "--set" else ""
         raise ParameterError(f"{option} {text!r} must look like NAME=VALUE{',' if example else ''}{example}")
+    if "=" in value:  # "converter.stroke=900mm=1": not a value (it was read as 900 mm)
+        raise ParameterError(f"{option} {text!r} has more than one '='; give one NAME=VALUE per {option}")
     return name.strip(), value.strip()

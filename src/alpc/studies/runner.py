@@ -31,8 +31,8 @@ from typing import Any, Iterator, Mapping, Sequence
 
 from alpc.version import __version__
 from alpc.analysis.design_metrics import METRICS, column_name, design_metrics
-from alpc.errors import ParameterError, ScenarioError, SolverError
-from alpc.parameters import SPECS_BY_NAME, ParameterSet, load_parameter_set
+from alpc.errors import ParameterError, ScenarioError, SolverError, WorkerDiedError
+from alpc.parameters import SPECS_BY_NAME, ParameterSet, check_value, load_parameter_set
 from alpc.parameters.units import format_quantity
 from alpc.simulation import Scenario, simulate
 
@@ -47,13 +47,16 @@ def parameter_column(name: str) -> str:
 
 @dataclass(frozen=True)
 class Design:
-    """One validated design: its place, id, the changes to the base set [SI] and the full
-    parameter set as plain data (ParameterSet holds mapping proxies, which do not pickle)."""
+    """One checked design: its place, id, the changes to the base set [SI] and the full
+    parameter set as plain data (ParameterSet holds mapping proxies, which do not pickle).
+    A design that breaks a rule between parameters has ``invalid`` (the rule's message) and no
+    parameter set; it is never run and becomes a row with status 'invalid'."""
 
     position: int
     design_id: str
     changes: Mapping[str, Any]
-    parameters: tuple  # (name, values, origins, source, provenance, changes) for ParameterSet(*parameters)
+    parameters: tuple | None  # (name, values, origins, source, provenance, changes) for ParameterSet(*parameters)
+    invalid: str = ""
 
     def parameter_set(self) -> ParameterSet:
         return ParameterSet(*self.parameters)
@@ -79,9 +82,13 @@ def make_design_id(position: int, changes: Mapping[str, Any], count: int) -> str
     return f"{position:0{width}d}-{digest}"
 
 
-def prepare_designs(base: ParameterSet, designs: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[Design]]:
-    """Check every design by building its parameter set (units, ranges, consistency) before any
-    run. Returns the swept parameter names (first-seen order) and the designs."""
+def prepare_designs(base: ParameterSet, designs: Sequence[Mapping[str, Any]],
+                    strict: bool = False) -> tuple[list[str], list[Design]]:
+    """Check every design before any run. Each value is checked against its parameter's own unit
+    and range (a bad one refuses the whole sweep); then the design's set is built, and a design
+    that breaks a rule between parameters is kept with ``invalid`` = the rule's message, or, with
+    ``strict``, refuses the sweep naming the design. Returns the swept parameter names
+    (first-seen order) and the designs."""
     if not designs:
         raise ScenarioError("no designs to run")
     names: dict[str, None] = {}
@@ -89,15 +96,23 @@ def prepare_designs(base: ParameterSet, designs: Sequence[Mapping[str, Any]]) ->
     for position, design in enumerate(designs):
         if not isinstance(design, Mapping) or not design:
             raise ScenarioError(f"design {position} must be a non-empty dict {{parameter name: value}}, got {design!r}")
+        origin = f"design {position}"
         try:
-            pset = base.with_values(dict(design), origin=f"design {position}")
+            changes = {name: check_value(name, raw, origin) for name, raw in design.items()}
         except ParameterError as exc:
             raise ParameterError(f"design {position} ({_describe(design)}): {exc}") from None
-        changes = {name: pset[name] for name in design}
         names.update(dict.fromkeys(design))
+        design_id = make_design_id(position, changes, len(designs))
+        try:
+            pset = base.with_values(changes, origin=origin)
+        except ParameterError as exc:
+            if strict:
+                raise ParameterError(f"design {position} ({_describe(changes)}): {exc}") from None
+            prepared.append(Design(position, design_id, changes, None, invalid=f"ParameterError: {exc}"))
+            continue
         state = (pset.name, dict(pset.values), dict(pset.origins), dict(pset.source), dict(pset.provenance),
                  tuple(pset.changes))
-        prepared.append(Design(position, make_design_id(position, changes, len(designs)), changes, state))
+        prepared.append(Design(position, design_id, changes, state))
     return list(names), prepared
 
 
@@ -159,9 +174,41 @@ def _die_with_parent(parent_pid: int) -> None:
         os._exit(1)
 
 
-def _init_worker(parent_pid: int) -> None:
+# Which design each local worker is running: a shared array, one slot per worker, holding the
+# design's position (-1 when idle). A worker that dies abruptly leaves its slot set; the others,
+# ended by the broken pool with SIGTERM, clear theirs first. So the parent can name the design
+# that was in the dead worker (the pool itself cannot tell).
+_SLOTS = None
+_SLOT = -1
+
+
+def _init_worker(parent_pid: int, slots=None, counter=None) -> None:
+    global _SLOTS, _SLOT
+    if slots is not None:
+        import signal
+
+        with counter.get_lock():
+            _SLOT, counter.value = counter.value, counter.value + 1
+        _SLOTS = slots
+
+        def _clear_and_exit(signum, frame):
+            _SLOTS[_SLOT] = -1
+            os._exit(128 + signum)
+
+        signal.signal(signal.SIGTERM, _clear_and_exit)
     _die_with_parent(parent_pid)
     warm_up()
+
+
+def _evaluate_tracked(task: DesignTask) -> dict[str, Any]:
+    """:func:`evaluate_design` with this worker's slot set to the design while it runs."""
+    if _SLOTS is not None:
+        _SLOTS[_SLOT] = task.design.position
+    try:
+        return evaluate_design(task)
+    finally:
+        if _SLOTS is not None:
+            _SLOTS[_SLOT] = -1
 
 
 def _run_serial(pending, scenario) -> Iterator[tuple[Design, dict]]:
@@ -170,20 +217,34 @@ def _run_serial(pending, scenario) -> Iterator[tuple[Design, dict]]:
         yield design, evaluate_design(DesignTask(design, scenario))
 
 
+def _worker_died(pool, slots, pending) -> WorkerDiedError:
+    pool.shutdown(wait=True, cancel_futures=True)  # the other workers are ended (and clear their slots)
+    by_position = {d.position: d for d in pending}
+    lost = [by_position[p] for p in slots[:] if p in by_position]
+    if lost:
+        named = "; ".join(f"design {d.design_id} ({_describe(d.changes)})" for d in lost)
+        what = f"while running {named}"
+    else:
+        what = "(the design it ran is unknown)"
+    return WorkerDiedError(f"a worker process died (killed, or crashed outside Python, e.g. out of memory) {what}; "
+                           f"the designs finished before are stored: run the same command with --resume to "
+                           f"continue from there")
+
+
 def _run_local(pending, scenario, workers: int) -> Iterator[tuple[Design, dict]]:
     warm_up()  # before forking: the workers inherit the loaded model
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    slots, counter = context.Array("q", [-1] * workers, lock=False), context.Value("i", 0)
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker,
-                               initargs=(os.getpid(),))
+                               initargs=(os.getpid(), slots, counter))
     try:
-        futures = {pool.submit(evaluate_design, DesignTask(d, scenario)): d for d in pending}
+        futures = {pool.submit(_evaluate_tracked, DesignTask(d, scenario)): d for d in pending}
         for future in as_completed(futures):
             try:
                 outcome = future.result()
             except BrokenProcessPool:
-                raise SolverError("a worker process died (killed or crashed outside Python); the finished "
-                                  "designs are stored: run again with --resume") from None
+                raise _worker_died(pool, slots, pending) from None
             yield futures[future], outcome
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
@@ -211,12 +272,39 @@ def _warm_up_plugin():
     return AlpcWarmUp()
 
 
-def _run_dask(pending, scenario, scheduler, dask_local) -> Iterator[tuple[Design, dict]]:
+CONNECT_TIMEOUT_S = 10.0  # reaching a scheduler; a live one answers in well under a second
+
+
+def connect_scheduler(scheduler: str):
+    """A ``distributed.Client`` of the scheduler at ``scheduler``, or one-line ScenarioError (exit 2)
+    within a few seconds when it cannot be reached: called before the store is created, so an
+    unreachable address leaves nothing behind."""
+    import socket
+    from urllib.parse import urlsplit
+
+    from distributed import Client
+
+    where = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
+    if where.scheme in ("tcp", "tls") and where.hostname:
+        try:  # a closed port or an unknown host is known at once, without Dask's retry loop
+            socket.create_connection((where.hostname, where.port or 8786), timeout=CONNECT_TIMEOUT_S).close()
+        except (OSError, ValueError) as exc:
+            raise ScenarioError(f"cannot reach the Dask scheduler {scheduler}: {exc}; start it (dask scheduler) "
+                                f"or check --scheduler") from None
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ScenarioError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
+
+
+def _run_dask(pending, scenario, scheduler, dask_local, client=None) -> Iterator[tuple[Design, dict]]:
     from distributed import Client, LocalCluster, as_completed as dask_completed
 
     cluster = None
     try:
-        if dask_local:
+        if client is not None:
+            pass
+        elif dask_local:
             cluster = LocalCluster(n_workers=dask_local, threads_per_worker=1, processes=True,
                                    dashboard_address=":0")
             client = Client(cluster)
@@ -255,7 +343,7 @@ def _run_dask(pending, scenario, scheduler, dask_local) -> Iterator[tuple[Design
 
 
 def _row(design: Design, names, outcome: dict) -> dict[str, Any]:
-    pset_values = design.parameters[1]
+    pset_values = design.parameters[1] if design.parameters else design.changes
     row: dict[str, Any] = {"design_id": design.design_id}
     row.update({parameter_column(n): pset_values[n] for n in names})
     row.update({column_name(m.name): outcome["metrics"].get(m.name, math.nan) for m in METRICS})
@@ -285,10 +373,13 @@ def check_executor(workers=None, scheduler=None, dask_local=None) -> int | None:
 
 def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], scenario: Scenario | None = None,
                 workers: int | None = None, scheduler: str | None = None, dask_local: int | None = None,
-                out_dir=None, resume: bool = False, progress: bool = True, write_tables: bool = True):
+                out_dir=None, resume: bool = False, progress: bool = True, write_tables: bool = True,
+                strict: bool = False):
     """Run ``designs`` (dicts {parameter name: SI float or quantity string}) on ``base`` and return
     one tidy row per design (pandas DataFrame, spec order): design_id, each swept parameter [SI],
-    every metric of :data:`alpc.analysis.design_metrics.METRICS`, status ('ok'/'failed'), message, wall_s [s].
+    every metric of :data:`alpc.analysis.design_metrics.METRICS`, status ('ok'/'failed'/'invalid'),
+    message, wall_s [s]. A design breaking a rule between parameters is an 'invalid' row with the
+    rule's message (``strict``: refused before any run instead).
 
     ``workers`` local processes (default: all cores; 1 runs in this process); ``scheduler`` (a
     Dask address) or ``dask_local`` (start a local Dask cluster of that many workers) run on
@@ -301,25 +392,40 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
     base = base if isinstance(base, ParameterSet) else load_parameter_set(base)
     scenario = Scenario() if scenario is None else scenario
     workers = _check_executor(workers, scheduler, dask_local)
-    names, prepared = prepare_designs(base, designs)
+    names, prepared = prepare_designs(base, designs, strict=strict)
     columns = (["design_id"] + [parameter_column(n) for n in names] + [column_name(m.name) for m in METRICS]
                + list(RESULT_COLUMNS))
     started = time.perf_counter()
-    store, runs = None, iter(())
+    store, runs, client = None, iter(()), None
+    if scheduler:  # before the store: an unreachable scheduler must leave nothing behind
+        client = connect_scheduler(scheduler)
     if out_dir is not None:
         from alpc.studies.store import SweepStore
 
-        store = SweepStore(out_dir, sweep_fingerprint(base, prepared, scenario), len(prepared), resume)
+        try:
+            store = SweepStore(out_dir, sweep_fingerprint(base, prepared, scenario), len(prepared), resume)
+        except BaseException:
+            if client is not None:
+                client.close()
+            raise
     try:
         rows = store.rows() if store else {}
+        resumed = len(rows)
         for design in prepared:
             if design.position in rows and rows[design.position]["design_id"] != design.design_id:
                 raise ScenarioError(f"the store in {out_dir} does not match design {design.design_id}")
+        for design in prepared:  # never run: their row is known now
+            if design.invalid and design.position not in rows:
+                row = _row(design, names, {"metrics": {}, "status": "invalid", "message": design.invalid,
+                                           "wall_s": math.nan})
+                if store:
+                    store.add(design.position, row)
+                rows[design.position] = row
         pending = [d for d in prepared if d.position not in rows]
         if not pending:
             pass
         elif scheduler or dask_local:
-            runs = _run_dask(pending, scenario, scheduler, dask_local)
+            runs, client = _run_dask(pending, scenario, scheduler, dask_local, client), None
         elif workers == 1 or len(pending) == 1:
             runs = _run_serial(pending, scenario)
         else:
@@ -335,17 +441,24 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
                 rows[design.position] = row
                 bar.update(1)
                 if outcome["status"] != "ok":
-                    bar.set_postfix_str(f"{sum(r['status'] != 'ok' for r in rows.values())} failed")
+                    bar.set_postfix_str(f"{sum(r['status'] == 'failed' for r in rows.values())} failed")
     finally:
         if hasattr(runs, "close"):
             runs.close()  # stops the workers when the sweep ends early
+        if client is not None:  # connected but not handed to _run_dask (nothing pending)
+            client.close()
         if store:
             store.close()
     frame = pd.DataFrame([rows[d.position] for d in prepared], columns=columns)
-    frame.attrs.update(resumed=len(prepared) - len(pending), ran=len(pending),
+    frame.attrs.update(resumed=resumed, ran=len(pending),
                        seconds=time.perf_counter() - started)
     if out_dir is not None and write_tables:
-        _write_tables(frame, Path(out_dir), base, scenario, names)
+        try:
+            _write_tables(frame, Path(out_dir), base, scenario, names)
+        except OSError as exc:  # each table is replaced atomically: the old one or none stays
+            reason = f"{exc.strerror} ({exc.filename})" if exc.strerror else str(exc)
+            raise ScenarioError(f"cannot write the sweep tables in {out_dir}: {reason}; every design is stored: "
+                                f"run the same command with --resume to write them") from None
     return frame
 
 
@@ -357,7 +470,8 @@ def _write_tables(frame, out: Path, base: ParameterSet, scenario: Scenario, name
     replace_file(out / "sweep.parquet", lambda p: frame.to_parquet(p, index=False))
     replace_file(out / "base-parameters.toml", lambda p: Path(p).write_text(base.to_toml(), encoding="utf-8"))
     failed = frame[frame["status"] != "ok"]
-    summary = {"designs": len(frame), "ok": int((frame["status"] == "ok").sum()), "failed": len(failed),
+    summary = {"designs": len(frame), "ok": int((frame["status"] == "ok").sum()),
+               "failed": int((frame["status"] == "failed").sum()), "invalid": int((frame["status"] == "invalid").sum()),
                "swept_parameters": list(names), "base_parameter_set": base.name, "scenario": scenario.to_dict(),
                "metrics": {m.name: {"unit": m.unit, "meaning": m.meaning} for m in METRICS},
                "first_failure": None if failed.empty else {"design_id": failed["design_id"].iloc[0],
