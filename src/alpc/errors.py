@@ -1,6 +1,7 @@
 """Exception hierarchy: every error alpc raises on purpose is an :class:`AlpcError`.
 
-The CLI maps :class:`ParameterError`, :class:`ScenarioError` and :class:`DataError` to exit
+The CLI maps :class:`ParameterError`, :class:`ScenarioError`, :class:`DataError` and
+:class:`OutputError` to exit
 code 2 and :class:`SolverError` to exit code 3, printing the message without a traceback.
 """
 
@@ -19,6 +20,11 @@ class ScenarioError(AlpcError, ValueError):
 
 class DataError(AlpcError, ValueError):
     """A measured data file or table cannot be used."""
+
+
+class OutputError(AlpcError, ValueError):
+    """An output folder cannot be used: it is a file, it holds an earlier run (and --force was not
+    given), or it cannot be created."""
 
 
 class SolverError(AlpcError, RuntimeError):

@@ -69,32 +69,32 @@ def _signals_on_samples(t, Y, P, direction, previous, switched):
     return sig
 
 
-def simulate(parameters: ParameterSet | str = "paper", scenario: Scenario | None = None, **scenario_options) -> Result:
-    """Simulate the complete model.
-
-    ``parameters``: a :class:`~alpc.parameters.ParameterSet` or the name/path of one.
-    ``scenario``: a :class:`Scenario`, or its fields as keywords (``duration=20``).
-    Raises ParameterError/ScenarioError for bad input and SolverError if integration fails.
-    """
+def _prepare(parameters, scenario, scenario_options):
     pset = parameters if isinstance(parameters, ParameterSet) else load_parameter_set(parameters)
     if scenario is None:
         scenario = Scenario(**scenario_options)
     elif scenario_options:
         raise ScenarioError("give either a Scenario or its fields as keywords, not both")
     n_out = int(round(scenario.duration / scenario.output_step)) + 1
-    t = np.linspace(0.0, scenario.duration, n_out)
-    P = pack(pset)
-    y0 = initial_state(pset)
-    raw = integrate(P, y0, t, rtol=scenario.rtol, atol_scale=scenario.atol, max_steps=scenario.max_steps)
-    sig = _signals_on_samples(t, raw.y, P, raw.direction, raw.previous_direction, raw.switch_time)
+    return pset, scenario, np.linspace(0.0, scenario.duration, n_out)
 
-    signals, units, descriptions = {}, {}, {}
-    for i, slot in enumerate(L.STATES):
-        signals[slot.name], units[slot.name], descriptions[slot.name] = raw.y[:, i], slot.unit, slot.description
-    signals["valve_direction"], units["valve_direction"] = raw.direction.copy(), ""
+
+def _named_signals(pset, P, t, y, direction, previous, switched):
+    """States, valve direction and derived signals of one block of samples, by name (SI)."""
+    sig = _signals_on_samples(t, y, P, direction, previous, switched)
+    signals = {slot.name: y[:, i] for i, slot in enumerate(L.STATES)}
+    signals["valve_direction"] = direction.copy()
+    signals.update({slot.name: sig[:, i] for i, slot in enumerate(L.SIGNALS)})
+    return signals
+
+
+def _result(pset, scenario, raw, t, signals) -> Result:
+    units = {slot.name: slot.unit for slot in L.STATES}
+    units["valve_direction"] = ""
+    units.update({slot.name: slot.unit for slot in L.SIGNALS})
+    descriptions = {slot.name: slot.description for slot in L.STATES}
     descriptions["valve_direction"] = "+1: supply->chamber 1 (piston moves to +x); -1: supply->chamber 2"
-    for i, slot in enumerate(L.SIGNALS):
-        signals[slot.name], units[slot.name], descriptions[slot.name] = sig[:, i], slot.unit, slot.description
+    descriptions.update({slot.name: slot.description for slot in L.SIGNALS})
     if not pset["accumulator.enabled"]:
         for name in ("accumulator_oil_volume", "accumulator_flow", "accumulator_gas_pressure"):
             descriptions[name] += " (accumulator disabled: zero)"
@@ -107,3 +107,50 @@ def simulate(parameters: ParameterSet | str = "paper", scenario: Scenario | None
                   quadratures=quad(raw.quadratures),
                   reversal_quadratures=[quad(q) for q in raw.reversal_quadratures],
                   statistics=raw.statistics, parameters=pset, scenario=scenario, version=__version__)
+
+
+def simulate(parameters: ParameterSet | str = "paper", scenario: Scenario | None = None, *, on_progress=None,
+             **scenario_options) -> Result:
+    """Simulate the complete model.
+
+    ``parameters``: a :class:`~alpc.parameters.ParameterSet` or the name/path of one.
+    ``scenario``: a :class:`Scenario`, or its fields as keywords (``duration=20``).
+    ``on_progress(t)``: called with the simulated time [s] at each valve event.
+    Raises ParameterError/ScenarioError for bad input and SolverError if integration fails.
+    """
+    pset, scenario, t = _prepare(parameters, scenario, scenario_options)
+    P = pack(pset)
+    raw = integrate(P, initial_state(pset), t, rtol=scenario.rtol, atol_scale=scenario.atol,
+                    max_steps=scenario.max_steps, on_progress=on_progress)
+    signals = _named_signals(pset, P, t, raw.y, raw.direction, raw.previous_direction, raw.switch_time)
+    return _result(pset, scenario, raw, t, signals)
+
+
+#: Samples per block of :func:`simulate_blocks` (20 s at the default 1 ms step, about 8 MB).
+BLOCK_SAMPLES = 20_000
+
+
+def simulate_blocks(parameters: ParameterSet | str, scenario: Scenario | None, on_block, *,
+                    block: int = BLOCK_SAMPLES, on_progress=None, **scenario_options) -> Result:
+    """Simulate like :func:`simulate`, but hand the samples to ``on_block(t, signals, reversals)``
+    (times [s], a dict of SI arrays named as in a Result, the valve reversals so far [s])
+    ``block`` samples at a time, in order, so memory stays flat whatever the duration. The arrays
+    are reused after the call: copy what you keep.
+
+    Returns the run's Result without samples (``t`` and the signals empty): its reversal times,
+    running integrals, solver statistics, parameters and scenario.
+    """
+    pset, scenario, t = _prepare(parameters, scenario, scenario_options)
+    P = pack(pset)
+    P_modes = P.copy()
+
+    def flush(first, y, direction, previous, switched, reversal_times):
+        t_block = t[first:first + len(y)]
+        on_block(t_block, _named_signals(pset, P_modes, t_block, y, direction, previous, switched),
+                 list(reversal_times))
+
+    raw = integrate(P, initial_state(pset), t, rtol=scenario.rtol, atol_scale=scenario.atol,
+                    max_steps=scenario.max_steps, on_progress=on_progress, chunk=block, on_chunk=flush)
+    empty = np.empty(0)
+    return _result(pset, scenario, raw, empty, {name: empty for name in _named_signals(
+        pset, P_modes, empty, np.empty((0, L.N_STATES)), empty, empty, empty)})

@@ -63,7 +63,7 @@ def test_solver_failure_exits_3_and_writes_nothing(tmp_path, capsys, monkeypatch
     def failing(*args, **kwargs):
         raise SolverError("solver failed at t = 1.2 s with valve direction +1: test; try X")
 
-    monkeypatch.setattr("alpc.simulation.simulate", failing)
+    monkeypatch.setattr("alpc.recording.simulate_blocks", failing)
     code = cli.main(["simulate", "--out", str(tmp_path / "out")])
     assert code == 3
     assert "t = 1.2 s" in capsys.readouterr().err

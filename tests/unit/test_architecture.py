@@ -30,6 +30,7 @@ LAYERS = [
     ("plotting",),
     ("results",),
     ("simulation",),
+    ("recording",),
     ("studies", "measured", "vehicle", "explore", "fmu"),
     ("data",),
     ("cli",),

@@ -21,7 +21,6 @@ import operator
 from typing import NamedTuple
 
 import numpy as np
-from scipy.signal import find_peaks, peak_widths
 
 __all__ = [
     "SharpPoints",
@@ -405,6 +404,8 @@ def sharp_points(
     SharpPoints
         ``count`` and ``times`` [s] (sorted, on the resampling grid, so within 1/resample_hz).
     """
+    from scipy.signal import find_peaks, peak_widths  # 0.5 s to import: only where it is used
+
     t, y = _as_signal(t, y)
     period = _positive(period, "period")
     prominence_fraction = _positive(prominence_fraction, "prominence_fraction")

@@ -5,7 +5,7 @@ first simulation runs; a problem is an AlpcError, which the CLI prints as one li
 """
 from __future__ import annotations
 
-from alpc.cli.options import load_parameters, time_value
+from alpc.cli.options import add_force_option, load_parameters, time_value
 from alpc.errors import DataError
 
 
@@ -84,8 +84,9 @@ def _cmd_validate(args) -> int:
     from alpc.measured.validation import validate, write_comparison
 
     pset, sensor, measurement, names, offset, max_offset = _inputs(args)
-    comparison = validate(measurement, pset, sensor, align=args.align, offset=offset, max_offset=max_offset, names=names)
-    with staged_output(args.out) as stage:
+    with staged_output(args.out, force=args.force) as stage:  # refuses a used folder before any run
+        comparison = validate(measurement, pset, sensor, align=args.align, offset=offset, max_offset=max_offset,
+                              names=names)
         write_comparison(comparison, stage, figures=not args.no_plot)
     print(f"alpc validate: {measurement.describe()}")
     print(f"  parameter set '{pset.name}'; time offset {comparison.alignment.offset:.4f} s "
@@ -120,13 +121,13 @@ def _cmd_calibrate(args) -> int:
     smoothing = time_value(args.smoothing, "--smoothing")
     if not args.max_evaluations >= 1 or not args.stages >= 1:
         raise DataError("--max-evaluations and --stages must be >= 1")
-    print(f"alpc calibrate: {measurement.describe()}")
-    print("  free: " + "; ".join(f"{f.name} from {f.show(f.start)} in [{f.show(f.low, 4)}, {f.show(f.high, 4)}]"
-                                 for f in free))
-    cal = calibrate(measurement, pset, free, sensor, names=names, weights=weights, normalise=args.normalise,
-                    offset=offset, max_offset=max_offset, max_evaluations=args.max_evaluations, smoothing=smoothing,
-                    stages=args.stages)
-    with staged_output(args.out) as stage:
+    with staged_output(args.out, force=args.force) as stage:  # refuses a used folder before any run
+        print(f"alpc calibrate: {measurement.describe()}")
+        print("  free: " + "; ".join(f"{f.name} from {f.show(f.start)} in [{f.show(f.low, 4)}, {f.show(f.high, 4)}]"
+                                     for f in free))
+        cal = calibrate(measurement, pset, free, sensor, names=names, weights=weights, normalise=args.normalise,
+                        offset=offset, max_offset=max_offset, max_evaluations=args.max_evaluations,
+                        smoothing=smoothing, stages=args.stages)
         write_calibration(cal, stage, figures=not args.no_plot)
     st = cal.statistics
     print(f"  {st['message']} ({st['simulations']} simulations); cost {st['cost_start']:.4g} -> {st['cost_final']:.4g}")
@@ -161,7 +162,8 @@ def _common(p, out_default):
     p.add_argument("--noise", action="append", metavar="SIGNAL=STD",
                    help="add sensor noise to the simulated signal (validate only), e.g. flow=0.2L/min")
     p.add_argument("--seed", type=int, default=0, help="seed of the noise and encoder phase (default 0)")
-    p.add_argument("--out", default=out_default, help=f"output folder (default {out_default})")
+    p.add_argument("--out", default=out_default, help=f"output folder (default {out_default}); a used one needs --force")
+    add_force_option(p)
     p.add_argument("--no-plot", action="store_true", help="skip the figures")
 
 

@@ -41,3 +41,10 @@ def load_parameters(args):
     if changes:
         pset = pset.with_values(changes, origin="--set", numbers_are_si=False)
     return pset
+
+
+def add_force_option(parser, resumable: bool = False) -> None:
+    """``--force``: the one rule of output folders (alpc.io.outputs.check_output_folder)."""
+    extra = "; --resume continues it instead" if resumable else ""
+    parser.add_argument("--force", action="store_true",
+                        help=f"replace the content of a used --out folder (default: refuse it{extra})")

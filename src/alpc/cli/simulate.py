@@ -1,34 +1,69 @@
 """``alpc simulate``: one design, written as time series, summary, parameters and figure."""
 from __future__ import annotations
 
-from alpc.cli.options import add_parameter_options, load_parameters, number, time_value
+import sys
+
+from alpc.cli.options import add_force_option, add_parameter_options, load_parameters, number, time_value
+
+#: Runs that take longer than this [s] of wall time show their progress on stderr.
+PROGRESS_AFTER_S = 2.0
 
 
 def register(sub) -> None:
-    sim = sub.add_parser("simulate", help="simulate one design and write time series, summary and plot")
+    sim = sub.add_parser("simulate", help="simulate one design and write time series, summary and plot",
+                         description="Simulate one design and write timeseries.csv (every stored sample), "
+                                     "summary.json, parameters.toml and overview.png into --out. The run is "
+                                     "streamed to disk in blocks, so memory does not grow with --duration.")
     add_parameter_options(sim)
-    sim.add_argument("--duration", default="30s", help="simulated time (default 30s: 10 strokes)")
-    sim.add_argument("--output-step", default="1ms", help="time between stored samples (default 1ms)")
+    sim.add_argument("--duration", default="30s", help="simulated time, up to 1h (default 30s: 10 strokes)")
+    sim.add_argument("--output-step", default="1ms",
+                     help="time between stored samples (default 1ms): the rows of timeseries.csv and the samples "
+                          "the averages are taken over; the solver's own steps are adaptive and independent of it. "
+                          "A coarser step writes a smaller file (1h at 1ms is about 3.6 million rows, 2.8 GB), "
+                          "but the averages need 1ms or finer")
     sim.add_argument("--rtol", default="1e-6", help="relative tolerance (default 1e-6)")
     sim.add_argument("--atol", default="1e-6", help="absolute tolerance relative to each state's scale")
-    sim.add_argument("--out", default="alpc-out", help="output folder (default alpc-out)")
+    sim.add_argument("--out", default="alpc-out", help="output folder (default alpc-out); a used one needs --force")
+    add_force_option(sim)
     sim.add_argument("--no-plot", action="store_true", help="skip overview.png")
     sim.set_defaults(func=_cmd_simulate)
 
 
+class _Progress:
+    """Simulated time against the duration on stderr, shown only once the run has taken
+    PROGRESS_AFTER_S of wall time (tqdm's delay), so short runs stay silent."""
+
+    def __init__(self, duration: float):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=round(duration, 3), unit="s", delay=PROGRESS_AFTER_S, file=sys.stderr,
+                        desc="alpc simulate", dynamic_ncols=True, mininterval=0.5,
+                        bar_format="{desc}: {n:.0f} of {total:.0f} s simulated |{bar}| {elapsed}<{remaining}")
+
+    def __call__(self, t: float) -> None:
+        self.bar.update(round(t, 3) - self.bar.n)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
 def _cmd_simulate(args) -> int:
-    from alpc.io.outputs import staged_output, write_result
-    from alpc.simulation import Scenario, simulate
+    from alpc.io.outputs import staged_output
+    from alpc.recording import record
+    from alpc.simulation import Scenario
 
     pset = load_parameters(args)
     scenario = Scenario(duration=time_value(args.duration, "--duration"),
                         output_step=time_value(args.output_step, "--output-step"),
                         rtol=number(args.rtol, "--rtol"), atol=number(args.atol, "--atol"))
-    result = simulate(pset, scenario)
-    with staged_output(args.out) as stage:
-        write_result(result, stage, plot=not args.no_plot)
-    s = result.summary()
-    print(f"alpc {result.version}: parameter set '{pset.name}', {scenario.duration:g} s simulated in "
+    progress = _Progress(scenario.duration)
+    try:
+        with staged_output(args.out, force=args.force) as stage:
+            run = record(pset, scenario, stage, plot=not args.no_plot, on_progress=progress)
+    finally:
+        progress.close()
+    s = run.summary
+    print(f"alpc {run.result.version}: parameter set '{pset.name}', {scenario.duration:g} s simulated in "
           f"{s['solver']['wall_time_s']:.3f} s ({s['solver']['steps']} steps, {s['solver']['reversals']} reversals)")
     if s.get("mean_torque_Nm") is not None:
         print(f"  over {s['metric_cycles']} cycles after start-up (period {s['cycle_period_s']:.3f} s):")

@@ -1,16 +1,18 @@
 """``alpc study``: the paper's four studies and report, or one study on any grid."""
 from __future__ import annotations
 
-from alpc.cli.options import time_value
-
 from pathlib import Path
+
+from alpc.cli.options import add_force_option, time_value
+
+#: The keys of alpc.studies.paper.STUDIES, spelled here so that building the parser imports no
+#: simulation (a unit test keeps the two equal).
+STUDY_NAMES = ("stroke", "area_ratio", "orifice", "input_pressure")
 
 
 def register(sub) -> None:
-    from alpc.studies.paper import STUDIES
-
     p = sub.add_parser("study", help="the paper's parameter studies (Figures 7-22) with a report")
-    p.add_argument("which", choices=["paper", *STUDIES], help="'paper' runs all four studies and the report")
+    p.add_argument("which", choices=["paper", *STUDY_NAMES], help="'paper' runs all four studies and the report")
     p.add_argument("--values", help="grid of one study: START:STOP:COUNT in the study's unit "
                                     "(stroke mm, orifice mm, input_pressure MPa) or a list, e.g. 700mm,900mm")
     p.add_argument("--no-fine", action="store_true", help="only the paper's three values (no finer grid)")
@@ -18,7 +20,8 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://HOST:PORT")
     p.add_argument("--dask-local", type=int, default=None, metavar="N", help="start a local Dask cluster of N workers")
-    p.add_argument("--out", default="alpc-study", help="output folder (default alpc-study)")
+    p.add_argument("--out", default="alpc-study", help="output folder (default alpc-study); a used one needs --force")
+    add_force_option(p)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=_cmd_study)
 
@@ -35,12 +38,12 @@ def _cmd_study(args) -> int:
         raise ScenarioError("--values goes with one study (alpc study stroke --values 500:1500:11), not with 'paper'")
     keys = list(STUDIES) if args.which == "paper" else [args.which]
     values = {k: parse_values(STUDIES[k], args.values) if args.values else None for k in keys}  # checked first
-    results = {}
-    for key in keys:
-        results[key] = run_study(key, values=values[key], fine=not args.no_fine, duration=duration,
-                                 workers=args.workers, scheduler=args.scheduler, dask_local=args.dask_local,
-                                 progress=not args.quiet)
-    with staged_output(args.out) as stage:
+    with staged_output(args.out, force=args.force) as stage:  # refuses a used folder before any run
+        results = {}
+        for key in keys:
+            results[key] = run_study(key, values=values[key], fine=not args.no_fine, duration=duration,
+                                     workers=args.workers, scheduler=args.scheduler, dask_local=args.dask_local,
+                                     progress=not args.quiet)
         for key, res in results.items():
             write_study_tables(res, stage / f"study_{key}")
         verdicts = []

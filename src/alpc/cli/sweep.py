@@ -5,7 +5,7 @@ Bad input (spec, options) is rejected before any run with one line and exit code
 """
 from __future__ import annotations
 
-from alpc.cli.options import time_value
+from alpc.cli.options import add_force_option, time_value
 
 import shutil
 import sys
@@ -24,6 +24,7 @@ def register(subparsers) -> None:
     p.add_argument("--dask-local", metavar="N", help="start a local Dask cluster of N worker processes")
     p.add_argument("--out", default="alpc-sweep", help="output folder with the store and tables (default alpc-sweep)")
     p.add_argument("--resume", action="store_true", help="continue the interrupted sweep stored in --out")
+    add_force_option(p, resumable=True)
     p.add_argument("--duration", help="simulated time per design, overriding the spec (default 30s)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--dry-run", action="store_true", help="check the spec and every design, run nothing")
@@ -59,6 +60,13 @@ def cmd_sweep(args) -> int:
         print(f"alpc sweep {spec.origin}: {len(spec.designs)} designs ({how}) over {names}; base set "
               f"'{spec.base.name}', {spec.scenario.duration:g} s each; all valid (dry run, nothing run)")
         return 0
+    if args.force and args.resume:
+        raise ScenarioError("--force replaces the sweep stored in --out and --resume continues it: give one")
+    from alpc.io.outputs import check_output_folder, clear_output_folder
+
+    check_output_folder(args.out, force=args.force, resume=args.resume, resumable=True)
+    if args.force:  # the store is written as designs finish (for --resume), so it cannot be staged
+        clear_output_folder(args.out)
     try:
         frame = run_designs(spec.base, list(spec.designs), spec.scenario, workers=workers, scheduler=args.scheduler,
                             dask_local=dask_local, out_dir=args.out, resume=args.resume,

@@ -28,51 +28,138 @@ def write_json(path, data) -> None:
     Path(path).write_text(json.dumps(_clean(data), indent=2) + "\n", encoding="utf-8")
 
 
-@contextmanager
-def staged_output(out_dir):
-    """Yield a temporary folder; on success move its files into ``out_dir`` (created if needed)."""
+def check_output_folder(out_dir, force: bool = False, resume: bool = False, option: str = "--out",
+                        resumable: bool = False) -> Path:
+    """The one rule of every command's output folder, checked before anything runs.
+
+    A folder that does not exist, or is empty, is used as it is. A folder that holds files is
+    refused unless ``force`` (its content is then replaced as a whole, see :func:`staged_output`)
+    or ``resume`` (the caller continues what is stored there, as ``alpc sweep --resume``). A path
+    that names a file is refused. Raises :class:`~alpc.errors.OutputError`; returns the path.
+    """
+    from alpc.errors import OutputError
+
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{option} {out} is an existing file, not a folder; choose a folder name")
+    for parent in out.resolve().parents:
+        if parent.exists() and not parent.is_dir():
+            raise OutputError(f"{option} {out}: {parent} is a file, so the folder cannot be created")
+    if out.is_dir() and not resume:
+        used = sorted(p.name for p in out.iterdir())
+        if used and not force:
+            shown = ", ".join(used[:4]) + (", ..." if len(used) > 4 else "")
+            hint = "--resume to continue it, " if resumable else ""
+            raise OutputError(f"{option} {out} already holds files ({shown}); pass {hint}--force to replace "
+                              f"its content, or choose another {option}")
+        if used and Path.cwd().resolve().is_relative_to(out.resolve()):
+            raise OutputError(f"{option} {out} contains the current folder; --force will not replace it")
+    return out
+
+
+def clear_output_folder(out_dir) -> None:
+    """Empty ``out_dir`` (for ``--force`` where the output cannot be staged, e.g. a sweep store)."""
+    out = Path(out_dir)
+    if out.is_dir():
+        for item in out.iterdir():
+            if item.is_dir() and not item.is_symlink():
+                shutil.rmtree(item)
+            else:
+                item.unlink()
+
+
+@contextmanager
+def staged_output(out_dir, force: bool = False, option: str = "--out"):
+    """Yield a temporary folder beside ``out_dir``; when the block succeeds, it becomes ``out_dir``.
+
+    The rule of :func:`check_output_folder` is applied on entry, so enter this before the work
+    starts: a used folder is refused unless ``force``. On success the staged folder replaces
+    ``out_dir`` whole (a new or empty folder receives the files directly; with ``force`` the old
+    content goes away, so no stale file of an earlier run can remain beside the new ones). On
+    any failure, Ctrl-C included, the staged folder is deleted and ``out_dir`` is untouched.
+    """
+    out = check_output_folder(out_dir, force=force, option=option)
     parent = out.resolve().parent
-    parent.mkdir(parents=True, exist_ok=True)
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        from alpc.errors import OutputError
+
+        raise OutputError(f"{option} {out}: the folder cannot be created ({exc.strerror})") from None
     stage = Path(tempfile.mkdtemp(prefix=".alpc-stage-", dir=parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    stage.chmod(0o777 & ~umask)  # mkdtemp makes it private; the output folder is an ordinary one
     try:
         yield stage
-        out.mkdir(parents=True, exist_ok=True)
-        for item in stage.iterdir():
-            target = out / item.name
-            if target.is_dir() and not target.is_symlink():
-                shutil.rmtree(target)
-            os.replace(item, target)
+        old = None
+        if out.is_dir() and any(out.iterdir()):  # with force: set the old content aside first
+            old = Path(tempfile.mkdtemp(prefix=".alpc-old-", dir=parent))
+            os.replace(out, old / "content")
+        elif out.is_dir():
+            out.rmdir()
+        os.replace(stage, out)  # one rename: the folder is complete or absent
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def _round_significant(values, digits: int = 9):
-    """Round a column to ``digits`` significant digits of its largest magnitude, so the CSV
-    carries the solver's precision without 17-digit noise (about half the file size)."""
-    import numpy as np
+class CsvStream:
+    """A CSV table of float columns written block by block (pyarrow's writer, about 0.25 s for the
+    default run's 30 000 x 48 values). Every value is written in the shortest form that reads back
+    to the same float64, so the file is exact; the header is written once.
 
-    peak = np.max(np.abs(values)) if len(values) else 0.0
-    if not np.isfinite(peak) or peak == 0.0:
-        return values
-    return np.round(values, int(digits - 1 - np.floor(np.log10(peak))))
+    >>> import tempfile, numpy as np, pathlib
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "t.csv"
+    >>> with CsvStream(path, ["time [s]", "x [m]"]) as out:
+    ...     out.write([np.array([0.0, 0.1]), np.array([1/3, 2.0])])
+    >>> path.read_text().splitlines()
+    ['"time [s]","x [m]"', '0,0.3333333333333333', '0.1,2']
+    """
+
+    def __init__(self, path, headers):
+        import pyarrow as pa
+        import pyarrow.csv as pacsv
+
+        self._pa = pa
+        self.headers = list(headers)
+        self.schema = pa.schema([(h, pa.float64()) for h in self.headers])
+        self.writer = pacsv.CSVWriter(str(path), self.schema)
+
+    def write(self, columns) -> None:
+        """One block: a float array per header, all of one length."""
+        pa = self._pa
+        self.writer.write_table(pa.Table.from_arrays([pa.array(c, pa.float64()) for c in columns],
+                                                     schema=self.schema))
+
+    def close(self) -> None:
+        self.writer.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
 
 def write_table_csv(frame, path) -> None:
-    """A DataFrame of floats as CSV through pyarrow (8x faster than pandas' formatted writer)."""
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
-
-    rounded = frame.apply(lambda column: _round_significant(column.to_numpy()))
-    pacsv.write_csv(pa.Table.from_pandas(rounded, preserve_index=False), str(path))
+    """A DataFrame of floats as CSV through pyarrow, exact (see :class:`CsvStream`)."""
+    with CsvStream(path, [str(c) for c in frame.columns]) as out:
+        out.write([frame[c].to_numpy(dtype=float) for c in frame.columns])
 
 
 def write_result(result, folder, plot: bool = True) -> list[Path]:
     """timeseries.csv, summary.json and overview.png of ``result`` into ``folder``."""
     folder = Path(folder)
     written = []
-    frame = result.to_dataframe()
-    write_table_csv(frame, folder / "timeseries.csv")
+    headers, columns = ["time [s]"], [result.t]
+    for name in result.signals:  # the headers of Result.to_dataframe, without pandas
+        values, unit = result.display(name)
+        headers.append(f"{name} [{unit or '-'}]")
+        columns.append(values)
+    with CsvStream(folder / "timeseries.csv", headers) as out:
+        out.write(columns)
     written.append(folder / "timeseries.csv")
     write_json(folder / "summary.json", result.summary())
     written.append(folder / "summary.json")

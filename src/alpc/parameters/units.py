@@ -20,7 +20,10 @@ def registry():
     """The package's pint UnitRegistry (created once)."""
     import pint
 
-    ureg = pint.UnitRegistry()
+    try:  # pint keeps its parsed definitions on disk (flexcache): 0.15 s -> 0.07 s per process
+        ureg = pint.UnitRegistry(cache_folder=":auto:")
+    except OSError:  # no writable cache folder: parse the definitions each time
+        ureg = pint.UnitRegistry()
     ureg.define("rev = revolution")
     ureg.define("r = revolution")
     return ureg

@@ -131,11 +131,19 @@ class _Cvode:
 
 
 def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, rtol: float = 1e-6,
-              atol_scale: float = 1e-6, max_steps: int = 200_000, first_step: float = 1e-7) -> SolverOutput:
+              atol_scale: float = 1e-6, max_steps: int = 200_000, first_step: float = 1e-7,
+              on_progress=None, chunk: int | None = None, on_chunk=None) -> SolverOutput:
     """Integrate from t_out[0] = 0 to t_out[-1], returning the states at every t_out.
 
     ``atol_scale`` times each state's scale (layout.STATES) is its absolute tolerance, so one
     number means the same relative precision for pressures in Pa and positions in m.
+
+    ``on_progress(t)`` [s] is called whenever the compiled loop returns to Python (each valve
+    event and each chunk). With ``chunk`` and ``on_chunk``, the output is kept ``chunk`` samples
+    at a time: ``on_chunk(first_index, y, direction, previous_direction, switch_time,
+    reversal_times)`` receives each full (and the last, partial) block, views into buffers that
+    are reused, so memory does not grow with the duration; the returned output then holds the
+    last block only. The samples are the same as without chunks (CVODE steps the same way).
     """
     from alpc.solver.callbacks import N_BUFFER
 
@@ -145,7 +153,8 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     atol = np.array([atol_scale * s.scale for s in L.STATES + L.QUADRATURES])
     started = _time.perf_counter()
     solver = _Cvode(np.asarray(y0, float), buffer, rtol, atol, max_steps, first_step)
-    n_out = len(t_out)
+    n_total = len(t_out)
+    n_out = n_total if chunk is None or on_chunk is None else max(2, min(int(chunk), n_total))
     Y = np.empty((n_out, L.N_STATES))
     direction = np.empty(n_out)
     previous = np.empty(n_out)
@@ -156,13 +165,22 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     from alpc.solver.callbacks import advance
 
     t_return = np.zeros(1)
-    k = 1
+    k, first = 1, 0  # next slot of the block; index in t_out of the block's first slot
     try:
-        while k < n_out:
-            flag, k = advance(solver.mem.value, solver.y, t_return, t_out, k, Y, direction, previous, switched, P)
+        while first + k < n_total:
+            t_block = t_out[first:first + n_out]
+            flag, k = advance(solver.mem.value, solver.y, t_return, t_block, k, Y, direction, previous, switched, P)
             t_now = float(t_return[0])
+            if on_progress is not None:
+                on_progress(t_now)
             if flag == 0:
-                break
+                if n_out == n_total:
+                    break
+                if not np.all(np.isfinite(Y[:k])):
+                    raise SolverError(f"solver returned non-finite states with {_modes_text(P)}; {ADVICE}")
+                on_chunk(first, Y[:k], direction[:k], previous[:k], switched[:k], out.reversal_times)
+                first, k = first + k, 0
+                continue
             if flag == 2:  # end-of-stroke trigger: the reversal follows after the dead time
                 out.trigger_times.append(t_now)
                 P[L.K_MODE_PENDING] = 1.0
@@ -176,6 +194,8 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
                 raise SolverError(
                     f"solver failed at t = {t_now:.6g} s with {_modes_text(P)}: "
                     f"{FLAG_TEXT.get(flag, f'CVODE flag {flag}')}; {ADVICE}")
+        if n_out != n_total and k > 0:  # the last, partial block
+            on_chunk(first, Y[:k], direction[:k], previous[:k], switched[:k], out.reversal_times)
         solver.collect_statistics()
         out.quadratures = solver.q_view.copy()
     finally:

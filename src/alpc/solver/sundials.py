@@ -39,9 +39,13 @@ FLAG_TEXT = {
 
 
 def _library_dirs() -> list[str]:
-    import sksundae
+    import importlib.util
 
-    pkg = os.path.dirname(sksundae.__file__)
+    # find_spec locates the package without importing it (importing sksundae costs 0.4 s)
+    spec = importlib.util.find_spec("sksundae")
+    if spec is None or spec.origin is None:
+        raise SolverError("scikit-sundae is not installed; install it with 'pip install scikit-sundae'")
+    pkg = os.path.dirname(spec.origin)
     site = os.path.dirname(pkg)
     return [os.path.join(site, "scikit_sundae.libs"), os.path.join(pkg, ".dylibs"), pkg, site]
 

@@ -1,0 +1,98 @@
+"""A run written to a folder as it is simulated: ``timeseries.csv``, ``summary.json``,
+``parameters.toml`` and ``overview.png``, with memory that does not grow with the duration.
+
+:func:`record` takes the samples from :func:`alpc.simulation.simulate_blocks` one block at a
+time and sends every block to the CSV (every sample, every signal, exact), to
+:class:`alpc.analysis.streaming.WindowStatistics` (the summary's statistics, exact) and to a
+min/max envelope for the figure (:class:`alpc.plotting.Envelope`); the full-resolution samples
+of the last two blocks are kept for the figure's detail of the last cycles. A one-hour run at
+the default 1 ms step holds about 40 MB instead of 5.6 GB.
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from alpc.analysis.streaming import WindowStatistics
+from alpc.io.outputs import CsvStream, write_json
+from alpc.plotting import DISPLAY_BUCKETS, Envelope, last_cycles, plot_overview
+from alpc.results import display_unit
+from alpc.simulation import BLOCK_SAMPLES, simulate_blocks
+
+_SUMMARY_TAGS = {"torque": "Nm", "speed": "rpm", "flow": "lpm", "pressure": "MPa"}  # as analysis.summary
+
+
+@dataclasses.dataclass
+class Recording:
+    """What :func:`record` kept: the run as an envelope (``result``, for figures and counts),
+    its exact ``summary``, the full-resolution ``detail`` of the last blocks, and the largest
+    number of samples any part held at once (``peak_samples``, for the memory check)."""
+
+    result: object
+    summary: dict
+    detail: object
+    peak_samples: int
+    blocks: int
+
+
+def record(parameters, scenario, folder, plot: bool = True, on_progress=None, block: int = BLOCK_SAMPLES) -> Recording:
+    """Simulate ``parameters`` under ``scenario`` and write the run's files into ``folder``."""
+    folder = Path(folder)
+    n_total = int(round(scenario.duration / scenario.output_step)) + 1
+    statistics = WindowStatistics()
+    envelope = Envelope(-(-n_total // DISPLAY_BUCKETS))
+    state = {"csv": None, "tail": [], "blocks": 0, "peak": 0}
+
+    def on_block(t, signals, reversals):
+        if state["csv"] is None:
+            factors = {name: display_unit(name, _si_unit(name)) for name in signals}
+            state["factors"] = factors
+            headers = ["time [s]"] + [f"{name} [{unit or '-'}]" for name, (unit, _) in factors.items()]
+            state["csv"] = CsvStream(folder / "timeseries.csv", headers)
+        state["csv"].write([t] + [values * state["factors"][name][1] for name, values in signals.items()])
+        statistics.add(t, signals, reversals)
+        envelope.add(t, signals)
+        state["tail"] = (state["tail"] + [(t.copy(), {k: v.copy() for k, v in signals.items()})])[-2:]
+        state["blocks"] += 1
+        state["peak"] = max(state["peak"], len(t) + statistics.kept_samples + sum(len(b[0]) for b in state["tail"]))
+
+    try:
+        meta = simulate_blocks(parameters, scenario, on_block, block=block, on_progress=on_progress)
+    finally:
+        if state["csv"] is not None:
+            state["csv"].close()
+    t, signals = envelope.result()
+    shown = dataclasses.replace(meta, t=t, signals=signals)
+    summary = shown.summary()
+    _exact_statistics(summary, statistics)
+    tail_t = np.concatenate([b[0] for b in state["tail"]])
+    tail = {k: np.concatenate([b[1][k] for b in state["tail"]]) for k in signals}
+    detail = last_cycles(dataclasses.replace(meta, t=tail_t, signals=tail))
+    write_json(folder / "summary.json", summary)
+    (folder / "parameters.toml").write_text(meta.parameters.to_toml(), encoding="utf-8")
+    if plot:
+        plot_overview(shown, folder / "overview.png", summary=summary, detail=detail)
+    return Recording(shown, summary, detail, state["peak"], state["blocks"])
+
+
+def _si_unit(name: str) -> str:
+    from alpc.model import layout as L
+
+    units = {slot.name: slot.unit for slot in L.STATES + L.SIGNALS}
+    return units.get(name, "")
+
+
+def _exact_statistics(summary: dict, statistics: WindowStatistics) -> None:
+    """Replace the summary's sample statistics (computed on the envelope) by the exact ones."""
+    summary["peak_pressure_whole_run_MPa"] = statistics.peak_delivery_pressure * 1e-6
+    if summary.get("metric_cycles") is None:
+        return
+    for key, tag in _SUMMARY_TAGS.items():
+        whole = statistics.window(key)
+        summary[f"mean_{key}_{tag}"] = whole["mean"]
+        summary[f"variance_{key}"] = whole["variance"]
+        summary[f"cycle_means_{key}"] = list(statistics.cycle[key]["mean"])
+        summary[f"cycle_variances_{key}"] = list(statistics.cycle[key]["variance"])
+    summary["peak_pressure_MPa"] = statistics.window("pressure")["max"]
