@@ -186,8 +186,11 @@ def plot_overview(result, path=None, reversals=True, summary=None, detail=None):
         _detail_axes(part, axes, reversals)
         for ax in axes[:-1]:
             ax.tick_params(labelbottom=False)
+        top[0].tick_params(labelbottom=False)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    # fixed margins instead of tight_layout, which draws the figure once more (0.15-0.3 s)
+    fig.subplots_adjust(left=0.08, right=0.93, bottom=0.045 if not long_run else 0.035,
+                        top=0.955 if not long_run else 0.945, hspace=0.12 if not long_run else 0.25)
     if path is not None:
         fig.savefig(path, dpi=110)
         plt.close(fig)

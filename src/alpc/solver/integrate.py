@@ -154,7 +154,8 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     started = _time.perf_counter()
     solver = _Cvode(np.asarray(y0, float), buffer, rtol, atol, max_steps, first_step)
     n_total = len(t_out)
-    n_out = n_total if chunk is None or on_chunk is None else max(2, min(int(chunk), n_total))
+    chunked = chunk is not None and on_chunk is not None
+    n_out = max(2, min(int(chunk), n_total)) if chunked else n_total
     Y = np.empty((n_out, L.N_STATES))
     direction = np.empty(n_out)
     previous = np.empty(n_out)
@@ -174,7 +175,7 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
             if on_progress is not None:
                 on_progress(t_now)
             if flag == 0:
-                if n_out == n_total:
+                if not chunked:
                     break
                 if not np.all(np.isfinite(Y[:k])):
                     raise SolverError(f"solver returned non-finite states with {_modes_text(P)}; {ADVICE}")
@@ -194,7 +195,7 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
                 raise SolverError(
                     f"solver failed at t = {t_now:.6g} s with {_modes_text(P)}: "
                     f"{FLAG_TEXT.get(flag, f'CVODE flag {flag}')}; {ADVICE}")
-        if n_out != n_total and k > 0:  # the last, partial block
+        if chunked and k > 0:  # the last, partial block
             on_chunk(first, Y[:k], direction[:k], previous[:k], switched[:k], out.reversal_times)
         solver.collect_statistics()
         out.quadratures = solver.q_view.copy()
