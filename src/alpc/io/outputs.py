@@ -129,9 +129,15 @@ class CsvStream:
 
     def write(self, columns) -> None:
         """One block: a float array per header, all of one length."""
+        import numpy as np
+
         pa = self._pa
-        self.writer.write_table(pa.Table.from_arrays([pa.array(c, pa.float64()) for c in columns],
-                                                     schema=self.schema))
+        # from_buffers, not pa.array: the latter imports pandas (0.3 s) to check for its types
+        arrays = []
+        for c in columns:
+            c = np.ascontiguousarray(c, dtype=np.float64)
+            arrays.append(pa.Array.from_buffers(pa.float64(), len(c), [None, pa.py_buffer(c)]))
+        self.writer.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
 
     def close(self) -> None:
         self.writer.close()

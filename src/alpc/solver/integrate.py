@@ -167,6 +167,7 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
 
     t_return = np.zeros(1)
     k, first = 1, 0  # next slot of the block; index in t_out of the block's first slot
+    outside = 0.0  # [s] spent in on_chunk
     try:
         while first + k < n_total:
             t_block = t_out[first:first + n_out]
@@ -179,7 +180,9 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
                     break
                 if not np.all(np.isfinite(Y[:k])):
                     raise SolverError(f"solver returned non-finite states with {_modes_text(P)}; {ADVICE}")
+                handed = _time.perf_counter()
                 on_chunk(first, Y[:k], direction[:k], previous[:k], switched[:k], out.reversal_times)
+                outside += _time.perf_counter() - handed  # the caller's time is not the solver's
                 first, k = first + k, 0
                 continue
             if flag == 2:  # end-of-stroke trigger: the reversal follows after the dead time
@@ -196,13 +199,16 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
                     f"solver failed at t = {t_now:.6g} s with {_modes_text(P)}: "
                     f"{FLAG_TEXT.get(flag, f'CVODE flag {flag}')}; {ADVICE}")
         if chunked and k > 0:  # the last, partial block
+            handed = _time.perf_counter()
             on_chunk(first, Y[:k], direction[:k], previous[:k], switched[:k], out.reversal_times)
+            outside += _time.perf_counter() - handed
         solver.collect_statistics()
         out.quadratures = solver.q_view.copy()
     finally:
         solver.close()
     out.statistics = dict(solver.totals, events=len(out.trigger_times) + len(out.reversal_times),
-                          reversals=len(out.reversal_times), wall_time_s=_time.perf_counter() - started)
+                          reversals=len(out.reversal_times),
+                          wall_time_s=_time.perf_counter() - started - outside)
     if not np.all(np.isfinite(Y)):
         raise SolverError(f"solver returned non-finite states with {_modes_text(P)}; {ADVICE}")
     return out
