@@ -87,3 +87,34 @@ def test_decimated_overview_looks_like_the_full_one(tmp_path):
     a, b = mpimg.imread(tmp_path / "envelope.png"), mpimg.imread(tmp_path / "full.png")
     assert a.shape == b.shape
     assert np.mean(np.abs(a - b).max(axis=2) > 0.25) < 0.005
+
+
+def test_unit_memo_skips_pint_and_gives_pints_values(tmp_path):
+    """Second process with the memo filled: the built-in set and a time option load without
+    importing pint, to exactly the floats pint gave in the first (oracle: pint itself); a bad
+    value is never remembered, so it is refused with pint's message again."""
+    code = ("import sys, json\n"
+            "from alpc.parameters import load_parameter_set\n"
+            "from alpc.parameters.units import to_seconds\n"
+            "p = load_parameter_set('paper')\n"
+            "values = {n: p[n] for n in p.to_dict()}\n"
+            "toml, seconds = p.to_toml(), to_seconds('250 ms', '--x')\n"
+            "used_pint = 'pint' in sys.modules\n"
+            "try:\n"
+            "    p.with_values({'converter.stroke': '900 kg'}, numbers_are_si=False)\n"
+            "    error = None\n"
+            "except Exception as exc:\n"
+            "    error = str(exc)\n"
+            "print(json.dumps({'pint': used_pint, 'values': values, 'toml': toml, 'seconds': seconds,\n"
+            "                  'error': error}, default=str))\n")
+    env = dict(os.environ, PYTHONPATH=str(SRC), XDG_CACHE_HOME=str(tmp_path))
+    env.pop("ALPC_NO_UNIT_MEMO", None)
+    import json
+
+    runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                                      check=True).stdout) for _ in range(2)]
+    assert runs[0]["pint"] is True and runs[1]["pint"] is False
+    assert runs[1]["values"] == runs[0]["values"] and runs[1]["toml"] == runs[0]["toml"]
+    assert runs[1]["seconds"] == runs[0]["seconds"] == 0.25
+    assert runs[0]["error"] and runs[1]["error"] == runs[0]["error"] and "wrong unit" in runs[0]["error"]
+    assert len(list((tmp_path / "alpc").glob("units-*.json"))) == 1

@@ -11,6 +11,7 @@ import math
 import re
 
 from alpc.errors import ParameterError
+from alpc.parameters import unit_memo
 
 _ANGLE_WORDS = re.compile(r"(rev|revolution|turn|rad|radian|deg|degree|cycle)\b|\br\b")
 
@@ -38,8 +39,6 @@ def to_si(text_or_number, spec, origin: str) -> float:
     Bare numbers are accepted only for dimensionless parameters; everything else must say its
     unit, so a value is never silently read in the wrong one.
     """
-    import pint
-
     where = f" (from {origin})" if origin else ""
     if isinstance(text_or_number, bool):
         raise ParameterError(f"{spec.name} = {text_or_number!r} is a boolean; expected a quantity in "
@@ -53,6 +52,11 @@ def to_si(text_or_number, spec, origin: str) -> float:
     if not isinstance(text_or_number, str):
         raise ParameterError(f"{spec.name} = {text_or_number!r} is not a number or a quantity string{where}")
     text = text_or_number.strip()
+    memo_key = f"si|{text}|{spec.si_unit}|{spec.needs_angle}"  # all that decides the outcome
+    if (known := unit_memo.get(memo_key)) is not None:
+        return known
+    import pint
+
     ureg = registry()
     try:
         quantity = ureg.Quantity(text)
@@ -75,6 +79,7 @@ def to_si(text_or_number, spec, origin: str) -> float:
     except pint.errors.DimensionalityError:
         raise ParameterError(f"{spec.name} = {text!r} has the wrong unit; expected a quantity in "
                              f"{spec.display_unit or 'no unit'}{where}") from None
+    unit_memo.put(memo_key, value)
     return value
 
 
@@ -82,10 +87,18 @@ def from_si(value: float, spec) -> float:
     """The SI value of ``spec`` expressed in its display unit."""
     if not spec.si_unit or spec.display_unit == spec.si_unit:
         return value
+    memo_key = f"factor|{spec.si_unit}|{spec.display_unit}|{spec.needs_angle}"
+    if (factor := unit_memo.get(memo_key)) is not None:
+        return value * factor
     ureg = registry()
-    if spec.needs_angle:
-        return float(ureg.Quantity(value, f"({spec.si_unit})/rev").to(spec.display_unit).magnitude)
-    return float(ureg.Quantity(value, spec.si_unit).to(spec.display_unit).magnitude)
+    source = f"({spec.si_unit})/rev" if spec.needs_angle else spec.si_unit
+
+    def convert(x):
+        return float(ureg.Quantity(x, source).to(spec.display_unit).magnitude)
+
+    if convert(0.0) == 0.0:  # a pure factor (no offset, as degC has): remember it
+        unit_memo.put(memo_key, convert(1.0))
+    return convert(value)
 
 
 def format_quantity(value: float, spec) -> str:
@@ -103,10 +116,16 @@ def to_seconds(value, label: str, error=ParameterError) -> float:
     ``label`` names the option or key in the message; ``error`` is the exception raised."""
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return float(value)
+    memo_key = f"seconds|{str(value).strip()}"
+    if (known := unit_memo.get(memo_key)) is not None:
+        return known
     try:
         quantity = registry().Quantity(str(value).strip())
         if not hasattr(quantity, "to") or quantity.dimensionless:  # a bare number: seconds
-            return float(getattr(quantity, "magnitude", quantity))
-        return float(quantity.to("s").magnitude)
+            seconds = float(getattr(quantity, "magnitude", quantity))
+        else:
+            seconds = float(quantity.to("s").magnitude)
     except Exception:
         raise error(f"{label} {value!r} must be a time such as 20 s or 500 ms") from None
+    unit_memo.put(memo_key, seconds)
+    return seconds
