@@ -238,3 +238,22 @@ def test_solver_reports_progress_at_events():
     result = simulate("paper", duration=12.0, on_progress=seen.append)
     assert seen == sorted(seen) and seen[-1] == pytest.approx(12.0)
     assert len(seen) >= len(result.reversal_times) + len(result.trigger_times)
+
+
+def test_sweep_force_replaces_and_resume_continues(tmp_path, capsys, monkeypatch):
+    """The sweep's form of the rule: a used folder is refused naming --resume and --force;
+    --force empties it (the old file is gone) and runs; --force with --resume is refused."""
+    monkeypatch.chdir(Path(__file__).resolve().parents[2])
+    spec = tmp_path / "s.toml"
+    spec.write_text('[sweep]\nmethod = "list"\nbase = "paper"\n[scenario]\nduration = "2 s"\n'
+                    '[parameters]\n"converter.stroke" = { values = ["800 mm", "900 mm"] }\n')
+    out = _used(tmp_path)
+    argv = ["sweep", str(spec), "--workers", "1", "--no-progress", "--out", str(out)]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "--resume" in err and "--force" in err
+    assert cli.main(argv + ["--force", "--resume"]) == 2
+    assert "give one" in capsys.readouterr().err
+    assert cli.main(argv + ["--force"]) == 0, capsys.readouterr().err
+    assert not (out / "old.txt").exists() and (out / "sweep.csv").exists()
+    capsys.readouterr()

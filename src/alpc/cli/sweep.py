@@ -66,6 +66,10 @@ def cmd_sweep(args) -> int:
 
     check_output_folder(args.out, force=args.force, resume=args.resume, resumable=True)
     if args.force:  # the store is written as designs finish (for --resume), so it cannot be staged
+        try:
+            prepare_designs(spec.base, spec.designs)  # every design valid before anything is removed
+        except (ParameterError, ScenarioError) as exc:
+            raise type(exc)(f"{spec.origin}: {exc}") from None
         clear_output_folder(args.out)
     try:
         frame = run_designs(spec.base, list(spec.designs), spec.scenario, workers=workers, scheduler=args.scheduler,
