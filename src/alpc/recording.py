@@ -50,7 +50,8 @@ def record(parameters, scenario, folder, plot: bool = True, on_progress=None, bl
             factors = {name: display_unit(name, _si_unit(name)) for name in signals}
             state["factors"] = factors
             headers = ["time [s]"] + [f"{name} [{unit or '-'}]" for name, (unit, _) in factors.items()]
-            state["csv"] = CsvStream(folder / "timeseries.csv", headers)
+            state["csv"] = CsvStream(folder / "timeseries.csv", headers, background=True)
+        # fresh arrays (the product), so the background writer may read them while we go on
         state["csv"].write([t] + [values * state["factors"][name][1] for name, values in signals.items()])
         statistics.add(t, signals, reversals)
         envelope.add(t, signals)
@@ -58,22 +59,22 @@ def record(parameters, scenario, folder, plot: bool = True, on_progress=None, bl
         state["blocks"] += 1
         state["peak"] = max(state["peak"], len(t) + statistics.kept_samples + sum(len(b[0]) for b in state["tail"]))
 
-    try:
+    try:  # the CSV's last block is formatted in the background while the summary and figure are made
         meta = simulate_blocks(parameters, scenario, on_block, block=block, on_progress=on_progress)
+        t, signals = envelope.result()
+        shown = dataclasses.replace(meta, t=t, signals=signals)
+        summary = shown.summary()
+        _exact_statistics(summary, statistics)
+        tail_t = np.concatenate([b[0] for b in state["tail"]])
+        tail = {k: np.concatenate([b[1][k] for b in state["tail"]]) for k in signals}
+        detail = last_cycles(dataclasses.replace(meta, t=tail_t, signals=tail))
+        write_json(folder / "summary.json", summary)
+        (folder / "parameters.toml").write_text(meta.parameters.to_toml(), encoding="utf-8")
+        if plot:
+            plot_overview(shown, folder / "overview.png", summary=summary, detail=detail)
     finally:
         if state["csv"] is not None:
             state["csv"].close()
-    t, signals = envelope.result()
-    shown = dataclasses.replace(meta, t=t, signals=signals)
-    summary = shown.summary()
-    _exact_statistics(summary, statistics)
-    tail_t = np.concatenate([b[0] for b in state["tail"]])
-    tail = {k: np.concatenate([b[1][k] for b in state["tail"]]) for k in signals}
-    detail = last_cycles(dataclasses.replace(meta, t=tail_t, signals=tail))
-    write_json(folder / "summary.json", summary)
-    (folder / "parameters.toml").write_text(meta.parameters.to_toml(), encoding="utf-8")
-    if plot:
-        plot_overview(shown, folder / "overview.png", summary=summary, detail=detail)
     return Recording(shown, summary, detail, state["peak"], state["blocks"])
 
 

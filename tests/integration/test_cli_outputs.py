@@ -128,14 +128,15 @@ def _interrupt(argv, tmp_path, settle: float):
     return proc.returncode, err
 
 
-@pytest.mark.parametrize("argv", [
-    ["simulate", "--duration", "1h", "--out", "run"],
-    ["study", "stroke", "--values", "500:1500:41", "--no-fine", "--workers", "2", "--quiet", "--out", "run"],
+@pytest.mark.parametrize("argv, settle", [
+    (["simulate", "--duration", "1h", "--out", "run"], 1.0),
+    (["study", "stroke", "--values", "500:1500:101", "--no-fine", "--workers", "2", "--quiet", "--out", "run"], 2.5),
 ])
-def test_ctrl_c_exits_130_with_nothing_written(argv, tmp_path):
-    """A real SIGINT mid-run: exit 130, the last stderr line says so, no traceback, and neither
-    the output folder nor a staging folder is left (workers and stage cleaned up)."""
-    code, err = _interrupt(argv, tmp_path, settle=1.0)
+def test_ctrl_c_exits_130_with_nothing_written(argv, settle, tmp_path):
+    """A real SIGINT mid-run (the study's once its worker pool runs designs): exit 130, the last
+    stderr line says so, no traceback, and neither the output folder nor a staging folder is
+    left (workers and stage cleaned up)."""
+    code, err = _interrupt(argv, tmp_path, settle=settle)
     assert code == 130, err
     assert "Traceback" not in err and err.strip().splitlines()[-1] == "alpc: interrupted; nothing was written"
     assert list(tmp_path.iterdir()) == []
@@ -257,3 +258,20 @@ def test_sweep_force_replaces_and_resume_continues(tmp_path, capsys, monkeypatch
     assert cli.main(argv + ["--force"]) == 0, capsys.readouterr().err
     assert not (out / "old.txt").exists() and (out / "sweep.csv").exists()
     capsys.readouterr()
+
+
+def test_a_swallowed_ctrl_c_still_puts_nothing_in_place(tmp_path):
+    """A Ctrl-C whose KeyboardInterrupt was swallowed in a C callback (numba's LLVM) is still
+    noted: the staged folder is not renamed into place, and the interrupt surfaces there."""
+    from alpc.io import outputs
+
+    outputs.note_interrupt()
+    raised = False
+    try:
+        with outputs.staged_output(tmp_path / "out") as stage:
+            (stage / "timeseries.csv").write_text("complete, but interrupted")
+    except KeyboardInterrupt:
+        raised = True
+    finally:
+        outputs.clear_interrupt()
+    assert raised and list(tmp_path.iterdir()) == []

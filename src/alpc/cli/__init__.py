@@ -32,9 +32,34 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _on_sigint(signum, frame):
+    from alpc.io.outputs import note_interrupt
+
+    note_interrupt()  # remembered even where the KeyboardInterrupt below gets swallowed
+    raise KeyboardInterrupt
+
+
+def _unraisable(info):
+    """A Ctrl-C that landed in a C callback (numba's LLVM): noted by _on_sigint, reported as one
+    line at the end; every other unraisable exception is shown as usual."""
+    if info.exc_type is not None and issubclass(info.exc_type, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(info)
+
+
 def main(argv=None) -> int:
+    import signal
+    import threading
+
+    from alpc.io import outputs
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    previous = None
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        previous, previous_hook = signal.signal(signal.SIGINT, _on_sigint), sys.unraisablehook
+        sys.unraisablehook = _unraisable
+    interrupted = False
     try:
         return args.func(args)
     except SolverError as exc:
@@ -44,11 +69,18 @@ def main(argv=None) -> int:
         print(f"alpc: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
+        interrupted = True
         print("alpc: interrupted; nothing was written", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
+    finally:
+        if previous is not None:
+            # after a Ctrl-C, a second one while the process winds down must not turn exit 130 into a kill
+            signal.signal(signal.SIGINT, signal.SIG_IGN if interrupted else previous)
+            sys.unraisablehook = previous_hook
+        outputs.clear_interrupt()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -28,6 +28,23 @@ def write_json(path, data) -> None:
     Path(path).write_text(json.dumps(_clean(data), indent=2) + "\n", encoding="utf-8")
 
 
+_interrupted = False
+
+
+def note_interrupt() -> None:
+    """Record a Ctrl-C (called by the CLI's SIGINT handler). The KeyboardInterrupt it raises can be
+    swallowed where Python runs inside a C callback (numba's LLVM, ctypes): then the work goes on,
+    and :func:`staged_output` still refuses to put its result in place."""
+    global _interrupted
+    _interrupted = True
+
+
+def clear_interrupt() -> None:
+    """Forget a recorded Ctrl-C (the CLI does, when its command has ended)."""
+    global _interrupted
+    _interrupted = False
+
+
 def check_output_folder(out_dir, force: bool = False, resume: bool = False, option: str = "--out",
                         resumable: bool = False) -> Path:
     """The one rule of every command's output folder, checked before anything runs.
@@ -92,6 +109,8 @@ def staged_output(out_dir, force: bool = False, option: str = "--out"):
     stage.chmod(0o777 & ~umask)  # mkdtemp makes it private; the output folder is an ordinary one
     try:
         yield stage
+        if _interrupted:  # a Ctrl-C that a C callback swallowed: still nothing is put in place
+            raise KeyboardInterrupt
         old = None
         if out.is_dir() and any(out.iterdir()):  # with force: set the old content aside first
             old = Path(tempfile.mkdtemp(prefix=".alpc-old-", dir=parent))
@@ -110,6 +129,10 @@ class CsvStream:
     default run's 30 000 x 48 values). Every value is written in the shortest form that reads back
     to the same float64, so the file is exact; the header is written once.
 
+    With ``background=True`` each block is formatted in a thread while the caller goes on (pyarrow
+    releases the GIL), at most one block behind: hand it arrays you do not change afterwards.
+    :meth:`close` waits for the last block and raises what the thread raised.
+
     >>> import tempfile, numpy as np, pathlib
     >>> path = pathlib.Path(tempfile.mkdtemp()) / "t.csv"
     >>> with CsvStream(path, ["time [s]", "x [m]"]) as out:
@@ -118,7 +141,7 @@ class CsvStream:
     ['"time [s]","x [m]"', '0,0.3333333333333333', '0.1,2']
     """
 
-    def __init__(self, path, headers):
+    def __init__(self, path, headers, background: bool = False):
         import pyarrow as pa
         import pyarrow.csv as pacsv
 
@@ -126,9 +149,13 @@ class CsvStream:
         self.headers = list(headers)
         self.schema = pa.schema([(h, pa.float64()) for h in self.headers])
         self.writer = pacsv.CSVWriter(str(path), self.schema)
+        self.pool, self.pending = None, None
+        if background:
+            from concurrent.futures import ThreadPoolExecutor
 
-    def write(self, columns) -> None:
-        """One block: a float array per header, all of one length."""
+            self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="alpc-csv")
+
+    def _write(self, columns) -> None:
         import numpy as np
 
         pa = self._pa
@@ -139,8 +166,26 @@ class CsvStream:
             arrays.append(pa.Array.from_buffers(pa.float64(), len(c), [None, pa.py_buffer(c)]))
         self.writer.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
 
+    def write(self, columns) -> None:
+        """One block: a float array per header, all of one length."""
+        if self.pool is None:
+            self._write(columns)
+            return
+        self._wait()
+        self.pending = self.pool.submit(self._write, list(columns))
+
+    def _wait(self) -> None:
+        if self.pending is not None:
+            pending, self.pending = self.pending, None
+            pending.result()
+
     def close(self) -> None:
-        self.writer.close()
+        try:
+            self._wait()
+        finally:
+            if self.pool is not None:
+                self.pool.shutdown(wait=True)
+            self.writer.close()
 
     def __enter__(self):
         return self
