@@ -10,7 +10,10 @@ def pyplot():
     """``matplotlib.pyplot`` with the Agg backend unless a display is available."""
     import matplotlib
 
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "cairo") and not has_display():
+    # the raw setting, not get_backend(): resolving the default backend probes Tk, Qt, GTK and wx
+    # (0.7 s) only to fall back to Agg on a headless machine
+    chosen = dict.__getitem__(matplotlib.rcParams, "backend")
+    if not (isinstance(chosen, str) and chosen.lower() in ("agg", "pdf", "svg", "cairo", "ps")) and not has_display():
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
