@@ -145,15 +145,24 @@ class CsvStream:
         import pyarrow as pa
         import pyarrow.csv as pacsv
 
-        self._pa = pa
+        self._pa, self._csv = pa, pacsv
         self.headers = list(headers)
         self.schema = pa.schema([(h, pa.float64()) for h in self.headers])
-        self.writer = pacsv.CSVWriter(str(path), self.schema)
+        self.file = open(path, "wb")
+        # the header as pyarrow quotes it (written by hand: pa.array would import pandas, 0.3 s)
+        self.file.write((",".join('"' + h.replace('"', '""') + '"' for h in self.headers) + "\n").encode())
         self.pool, self.pending = None, None
-        if background:
+        self.threads = max(1, min(2, os.cpu_count() or 1))
+        if background or self.threads > 1:
             from concurrent.futures import ThreadPoolExecutor
 
-            self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="alpc-csv")
+            self.pool = ThreadPoolExecutor(max_workers=self.threads + 1, thread_name_prefix="alpc-csv")
+        self.background = background
+
+    def _format(self, table) -> bytes:
+        sink = self._pa.BufferOutputStream()
+        self._csv.write_csv(table, sink, write_options=self._csv.WriteOptions(include_header=False))
+        return sink.getvalue().to_pybytes()
 
     def _write(self, columns) -> None:
         import numpy as np
@@ -164,11 +173,20 @@ class CsvStream:
         for c in columns:
             c = np.ascontiguousarray(c, dtype=np.float64)
             arrays.append(pa.Array.from_buffers(pa.float64(), len(c), [None, pa.py_buffer(c)]))
-        self.writer.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
+        table = pa.Table.from_arrays(arrays, schema=self.schema)
+        rows = table.num_rows
+        if self.threads == 1 or rows < 4000:
+            self.file.write(self._format(table))
+            return
+        # formatting the numbers is the cost and pyarrow releases the GIL: one slice per core
+        size = -(-rows // self.threads)
+        parts = [self.pool.submit(self._format, table.slice(i, size)) for i in range(0, rows, size)]
+        for part in parts:
+            self.file.write(part.result())
 
     def write(self, columns) -> None:
         """One block: a float array per header, all of one length."""
-        if self.pool is None:
+        if not self.background:
             self._write(columns)
             return
         self._wait()
@@ -185,7 +203,7 @@ class CsvStream:
         finally:
             if self.pool is not None:
                 self.pool.shutdown(wait=True)
-            self.writer.close()
+            self.file.close()
 
     def __enter__(self):
         return self
