@@ -31,20 +31,27 @@ def register(sub) -> None:
 
 class _Progress:
     """Simulated time against the duration on stderr, shown only once the run has taken
-    PROGRESS_AFTER_S of wall time (tqdm's delay), so short runs stay silent."""
+    PROGRESS_AFTER_S of wall time, so short runs stay silent (and never import tqdm)."""
 
     def __init__(self, duration: float):
-        from tqdm import tqdm
+        import time
 
-        self.bar = tqdm(total=round(duration, 3), unit="s", delay=PROGRESS_AFTER_S, file=sys.stderr,
-                        desc="alpc simulate", dynamic_ncols=True, mininterval=0.5,
-                        bar_format="{desc}: {n:.0f} of {total:.0f} s simulated |{bar}| {elapsed}<{remaining}")
+        self.duration, self.clock, self.started, self.bar = duration, time.perf_counter, time.perf_counter(), None
 
     def __call__(self, t: float) -> None:
+        if self.bar is None:
+            if self.clock() - self.started < PROGRESS_AFTER_S:
+                return
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=round(self.duration, 3), unit="s", file=sys.stderr, desc="alpc simulate",
+                            dynamic_ncols=True, mininterval=0.5,
+                            bar_format="{desc}: {n:.0f} of {total:.0f} s simulated |{bar}| {elapsed}<{remaining}")
         self.bar.update(round(t, 3) - self.bar.n)
 
     def close(self) -> None:
-        self.bar.close()
+        if self.bar is not None:
+            self.bar.close()
 
 
 def _cmd_simulate(args) -> int:
