@@ -172,9 +172,10 @@ def test_streamed_run_equals_the_in_memory_run(tmp_path):
 
 
 def test_memory_is_flat_in_the_duration(tmp_path):
-    """120 s against 30 s (4x the samples) in blocks of 5000: the samples held at once and the
-    Python-heap peak (tracemalloc, numpy arrays included) stay within 25 % of each other, while
-    an in-memory run would grow 4x."""
+    """120 s against 30 s (4x the samples) in blocks of 5000: the samples held at once stay within
+    25 % and the Python-heap peak (tracemalloc, numpy arrays included) grows by less than two
+    blocks of all 48 columns (3.8 MB; the background CSV writer may hold one block more or less),
+    where an in-memory run grows by the 90 000 extra samples x 48 columns x 8 bytes = 35 MB."""
     import tracemalloc
 
     from alpc.recording import record
@@ -192,7 +193,7 @@ def test_memory_is_flat_in_the_duration(tmp_path):
         rows = sum(1 for _ in open(folder / "timeseries.csv")) - 1
         assert rows == int(duration * 1000) + 1
     assert held[120.0] <= 1.25 * held[30.0], held
-    assert peaks[120.0] <= 1.25 * peaks[30.0], peaks
+    assert peaks[120.0] - peaks[30.0] < 2 * 5000 * 48 * 8, peaks
 
 
 def test_long_run_figure_has_whole_run_and_detail_panels(tmp_path):

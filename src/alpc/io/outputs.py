@@ -159,10 +159,11 @@ class CsvStream:
             self.pool = ThreadPoolExecutor(max_workers=self.threads + 1, thread_name_prefix="alpc-csv")
         self.background = background
 
-    def _format(self, table) -> bytes:
+    def _format(self, table):
+        """The rows of ``table`` as CSV text, in a pyarrow buffer (written without a copy)."""
         sink = self._pa.BufferOutputStream()
         self._csv.write_csv(table, sink, write_options=self._csv.WriteOptions(include_header=False))
-        return sink.getvalue().to_pybytes()
+        return sink.getvalue()
 
     def _write(self, columns) -> None:
         import numpy as np
