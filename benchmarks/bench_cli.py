@@ -1,13 +1,16 @@
 """How fast the command line answers, as a user starts it: each command a separate process.
 
-    python benchmarks/bench_cli.py [--repeat 5]
+    python benchmarks/bench_cli.py [--repeat 5] [--baseline OTHER/src]
 
 Runs ``alpc --help``, ``alpc params show``, ``alpc simulate --no-plot`` and ``alpc simulate``
 (warm: one untimed run first fills numba's on-disk cache), each ``--repeat`` times into fresh
 temporary folders, and ``python -c "import numpy"`` as the floor no Python command can beat.
 Prints one JSON line with the median wall time of each [s] and the targets of issue 7:
 ``--help`` within 0.3 s of the floor, warm ``simulate --no-plot`` under 1.0 s, ``simulate`` under
-1.6 s. The machine's load average is printed too: on a busy machine the times are not the code's.
+1.6 s. The machine's load average is printed too: on a busy machine the times are not the code's,
+so ``--baseline`` runs every command also against another source tree (e.g. an unpacked earlier
+commit: ``git archive 2f10c16 | tar -x -C /tmp/old``), alternating the two, and adds each ratio
+baseline / this tree to the JSON line.
 """
 from __future__ import annotations
 
@@ -22,7 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
-ALPC = [sys.executable, "-m", "alpc.cli"]
+ALPC = [sys.executable, "-m", "alpc.cli"]  # the tree's own sources (PYTHONPATH), not an installed alpc
 COMMANDS = {
     "numpy_floor_s": [sys.executable, "-c", "import numpy"],
     "help_s": ALPC + ["--help"],
@@ -32,12 +35,13 @@ COMMANDS = {
 }
 
 
-def wall_time(command: list[str], workdir: Path) -> float:
+def wall_time(command: list[str], workdir: Path, src: str | None = None) -> float:
     """Seconds from start to exit of one process; fails loudly if the command fails."""
     out = Path(tempfile.mkdtemp(dir=workdir)) / "out"
     argv = [a.replace("{out}", str(out)) for a in command]
+    env = dict(os.environ, PYTHONPATH=src) if src else None
     started = time.perf_counter()
-    done = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    done = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
     elapsed = time.perf_counter() - started
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(argv)} failed ({done.returncode}): {done.stderr.strip()}")
@@ -47,21 +51,33 @@ def wall_time(command: list[str], workdir: Path) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--baseline", help="another tree's src folder to time alongside, alternating")
     args = parser.parse_args()
+    here = str(Path(__file__).resolve().parents[1] / "src")
+    trees = {"": here} if not args.baseline else {"": here, "baseline_": str(Path(args.baseline).resolve())}
     workdir = Path(tempfile.mkdtemp(prefix="alpc-bench-cli-"))
+    medians = {}
     try:
-        wall_time(COMMANDS["simulate_s"], workdir)  # warm: numba's cache and the OS file cache
-        medians = {}
+        for src in trees.values():  # warm: numba's cache and the OS file cache
+            wall_time(COMMANDS["simulate_s"], workdir, src)
         for key, command in COMMANDS.items():
-            times = [wall_time(command, workdir) for _ in range(args.repeat)]
-            medians[key] = round(statistics.median(times), 3)
-            print(f"{key:20s} median {medians[key]:.3f} s  ({', '.join(f'{t:.2f}' for t in times)})",
-                  file=sys.stderr)
+            times = {prefix: [] for prefix in trees}
+            for _ in range(args.repeat):
+                for prefix, src in trees.items():
+                    times[prefix].append(wall_time(command, workdir, src))
+            for prefix, values in times.items():
+                medians[prefix + key] = round(statistics.median(values), 3)
+                print(f"{prefix + key:30s} median {medians[prefix + key]:.3f} s  "
+                      f"({', '.join(f'{t:.2f}' for t in values)})", file=sys.stderr)
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
     medians["help_above_floor_s"] = round(medians["help_s"] - medians["numpy_floor_s"], 3)
     medians["targets_met"] = (medians["help_above_floor_s"] <= 0.3 and medians["simulate_no_plot_s"] < 1.0
                               and medians["simulate_s"] < 1.6)
+    if args.baseline:
+        for key in COMMANDS:
+            if key != "numpy_floor_s":
+                medians[f"speedup_{key[:-2]}"] = round(medians["baseline_" + key] / medians[key], 2)
     medians["load_average_1min"] = round(os.getloadavg()[0], 2)
     print(json.dumps(medians))
 
