@@ -172,8 +172,16 @@ def plot_overview(result, path=None, reversals=True, summary=None, detail=None):
         whole = for_display(result)
         top = [fig.add_subplot(grid[0])]
         top.append(fig.add_subplot(grid[1], sharex=top[0]))
-        for ax, name, label in zip(top, ["output_torque", "motor_speed"], ["output torque [N m]", "motor speed [r/min]"]):
-            plot_signals(whole, [name], ax=ax)
+        stats = result.summary() if summary is None else summary
+        rev = [r for r in result.reversal_times if r <= float(result.t[-1])]
+        centres = [0.5 * (rev[2 * j] + rev[2 * j + 2]) for j in range(1, (len(rev) - 1) // 2)]
+        for ax, name, key, label in zip(top, ["output_torque", "motor_speed"], ["torque", "speed"],
+                                        ["output torque [N m]", "motor speed [r/min]"]):
+            plot_signals(whole, [name], ax=ax, label_prefix="")
+            means = stats.get(f"cycle_means_{key}") or []
+            if means and len(means) == len(centres):  # the trend a band of cycles hides
+                ax.plot(centres, means, color="tab:orange", lw=1.2, label="mean of each cycle")
+                ax.legend(loc="upper right", fontsize=8)
             ax.set_ylabel(label)
             ax.grid(alpha=0.3)
             ax.set_xlim(float(whole.t[0]), float(whole.t[-1]))

@@ -211,6 +211,8 @@ def test_long_run_figure_has_whole_run_and_detail_panels(tmp_path):
     whole = next(ax for t, ax in titles.items() if t.startswith("whole run"))
     detail = next(ax for t, ax in titles.items() if t.startswith("detail: the last cycles"))
     assert whole.get_xlim() == pytest.approx((0.0, 90.0), abs=0.01)
+    trend = next(line for line in whole.get_lines() if line.get_label() == "mean of each cycle")
+    np.testing.assert_allclose(trend.get_ydata(), run.summary["cycle_means_torque"], rtol=1e-12)
     lo, hi = detail.get_xlim()
     assert hi == pytest.approx(90.0, abs=0.01) and 10.0 < hi - lo < 13.0
     # a short run keeps the five-panel figure
