@@ -207,7 +207,7 @@ def test_unusable_out_is_one_line_exit_2(tmp_path, capsys, where):
     code = cli.main(["sweep", str(spec), "--out", str(out), "--workers", "1", "--no-progress"])
     err = _one_line(capsys)
     assert code == 2 and str(out) in err and "Traceback" not in err
-    assert ("File exists" in err or "Not a directory" in err) if where == "a file" else \
+    assert ("File exists" in err or "Not a directory" in err or "is an existing file" in err) if where == "a file" else \
         ("No such file" in err or "denied" in err or "not permitted" in err)
     if where == "a file":
         assert out.read_text() == "not a folder"

@@ -1,7 +1,9 @@
 """Every runtime dependency declared in pyproject.toml is imported somewhere in src/alpc, so no
 package is installed for nothing (lmfit was, while the calibration calls scipy directly).
 Oracle: the declared list (read with tomllib) against the imports found by parsing every module
-(ast), through the distribution-name -> import-name map below."""
+(ast; a ``find_spec("name")`` call counts as a use, since the solver locates the SUNDIALS
+libraries in the sksundae package without importing it), through the distribution-name ->
+import-name map below."""
 import ast
 import re
 import sys
@@ -32,6 +34,9 @@ def imported_top_level() -> set[str]:
                 names.update(alias.name.split(".")[0] for alias in node.names)
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 names.add(node.module.split(".")[0])
+            elif (isinstance(node, ast.Call) and getattr(node.func, "attr", getattr(node.func, "id", "")) == "find_spec"
+                  and node.args and isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str)):
+                names.add(node.args[0].value.split(".")[0])
     return names
 
 
@@ -45,7 +50,7 @@ def test_every_declared_dependency_is_imported():
 
 
 def test_the_check_sees_the_known_imports_and_reports_an_unused_one():
-    """Oracle: modules known to import them (solver/sundials.py sksundae, io/outputs.py pyarrow,
+    """Oracle: modules known to import them (solver/sundials.py sksundae by find_spec, io/outputs.py pyarrow,
     io/files.py tomli on Python < 3.11), and lmfit, which nothing imports, reported as unused."""
     found = imported_top_level()
     assert {"sksundae", "pyarrow", "tomli", "numpy", "distributed"} <= found

@@ -135,9 +135,14 @@ def test_overview_figure_axes_labels_and_png(result, tmp_path):
     """Oracle: plot_overview's docstring: panels for torque, speed, oil pressures, air pressures
     and the piston with the valve on a twin axis, on a shared time axis, each labelled with the
     display unit of what it draws (pressures with their reference) and drawing the result's
-    values in that unit; the saved PNG is a real, non-trivial image."""
+    values in that unit (through the min/max envelope of plotting.for_display, which keeps every
+    extreme: the drawn maximum and minimum equal the signal's exactly); the saved PNG is a real,
+    non-trivial image."""
     import matplotlib.pyplot as plt
 
+    from alpc.plotting import for_display
+
+    envelope = for_display(result)
     fig = plot_overview(result)
     by_label = {ax.get_ylabel(): ax for ax in fig.axes}
     expected = {"output torque [N m]": ["output_torque"], "motor speed [r/min]": ["motor_speed"],
@@ -150,8 +155,10 @@ def test_overview_figure_axes_labels_and_png(result, tmp_path):
         assert set(names) <= set(lines), label
         for name in names:
             y = lines[name].get_ydata()
-            want = result.signals[name] if name == "valve_direction" else result.display(name)[0]
+            want = envelope.signals[name] if name == "valve_direction" else envelope.display(name)[0]
             np.testing.assert_array_equal(y, want)
+            full = result.signals[name] if name == "valve_direction" else result.display(name)[0]
+            assert (np.max(y), np.min(y)) == (np.max(full), np.min(full)), name
             assert L.SLOTS.get(name) is None or L.SLOTS[name].display_unit in label
     assert "time [s]" in [ax.get_xlabel() for ax in fig.axes]
     plt.close(fig)

@@ -52,9 +52,34 @@ def attach_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+def _on_sigint(signum, frame):
+    from alpc.io.outputs import note_interrupt
+
+    note_interrupt()  # remembered even where the KeyboardInterrupt below gets swallowed
+    raise KeyboardInterrupt
+
+
+def _unraisable(info):
+    """A Ctrl-C that landed in a C callback (numba's LLVM): noted by _on_sigint, reported as one
+    line at the end; every other unraisable exception is shown as usual."""
+    if info.exc_type is not None and issubclass(info.exc_type, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(info)
+
+
 def main(argv=None) -> int:
+    import signal
+    import threading
+
+    from alpc.io import outputs
+
     parser = build_parser()
     args = parser.parse_args(attach_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    previous = None
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        previous, previous_hook = signal.signal(signal.SIGINT, _on_sigint), sys.unraisablehook
+        sys.unraisablehook = _unraisable
+    interrupted = False
     try:
         options.check_out(args)
         return args.func(args)
@@ -65,11 +90,18 @@ def main(argv=None) -> int:
         print(f"alpc: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
+        interrupted = True
         print("alpc: interrupted; nothing was written", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
+    finally:
+        if previous is not None:
+            # after a Ctrl-C, a second one while the process winds down must not turn exit 130 into a kill
+            signal.signal(signal.SIGINT, signal.SIG_IGN if interrupted else previous)
+            sys.unraisablehook = previous_hook
+        outputs.clear_interrupt()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -50,3 +50,10 @@ def check_out(args) -> None:
 
     if isinstance(getattr(args, "out", None), str) and not args.out.strip():
         raise ScenarioError("--out is empty; name an output folder (use --out . to write into the current folder)")
+
+
+def add_force_option(parser, resumable: bool = False) -> None:
+    """``--force``: the one rule of output folders (alpc.io.outputs.check_output_folder)."""
+    extra = "; --resume continues it instead" if resumable else ""
+    parser.add_argument("--force", action="store_true",
+                        help=f"replace the content of a used --out folder (default: refuse it{extra})")

@@ -11,6 +11,7 @@ import math
 import re
 
 from alpc.errors import ParameterError
+from alpc.parameters import unit_memo
 
 _ANGLE_WORDS = re.compile(r"(rev|revolution|turn|rad|radian|deg|degree|cycle)\b|\br\b")
 # "Nm", "N.m" and "N·m" are how torques are written on data sheets; pint reads "Nm" as its
@@ -52,7 +53,10 @@ def registry():
     """The package's pint UnitRegistry (created once)."""
     import pint
 
-    ureg = pint.UnitRegistry()
+    try:  # pint keeps its parsed definitions on disk (flexcache): 0.15 s -> 0.07 s per process
+        ureg = pint.UnitRegistry(cache_folder=":auto:")
+    except OSError:  # no writable cache folder: parse the definitions each time
+        ureg = pint.UnitRegistry()
     ureg.define("rev = revolution")
     ureg.define("r = revolution")
     return ureg
@@ -80,8 +84,6 @@ def to_si(text_or_number, spec, origin: str) -> float:
     Bare numbers are accepted only for dimensionless parameters; everything else must say its
     unit, so a value is never silently read in the wrong one.
     """
-    import pint
-
     where = f" (from {origin})" if origin else ""
     if isinstance(text_or_number, bool):
         raise ParameterError(f"{spec.name} = {text_or_number!r} is a boolean; expected a quantity in "
@@ -100,6 +102,11 @@ def to_si(text_or_number, spec, origin: str) -> float:
         raise ParameterError(f"{spec.name} = {text_or_number!r} is not a number or a quantity string{where}")
     check_value_text(text_or_number.strip(), spec.name, ParameterError, where)
     text = normalise_unit_text(text_or_number.strip())
+    memo_key = f"si|{text}|{spec.si_unit}|{spec.needs_angle}"  # all that decides the outcome
+    if (known := unit_memo.get(memo_key)) is not None:
+        return known
+    import pint
+
     ureg = registry()
     try:
         quantity = ureg.Quantity(text)
@@ -122,6 +129,7 @@ def to_si(text_or_number, spec, origin: str) -> float:
     except pint.errors.DimensionalityError:
         raise ParameterError(f"{spec.name} = {text_or_number.strip()!r} has the wrong unit: it was read as "
                              f"{describe_quantity(quantity)}; expected {expected_text(spec)}{where}") from None
+    unit_memo.put(memo_key, value)
     return value
 
 
@@ -129,10 +137,18 @@ def from_si(value: float, spec) -> float:
     """The SI value of ``spec`` expressed in its display unit."""
     if not spec.si_unit or spec.display_unit == spec.si_unit:
         return value
+    memo_key = f"factor|{spec.si_unit}|{spec.display_unit}|{spec.needs_angle}"
+    if (factor := unit_memo.get(memo_key)) is not None:
+        return value * factor
     ureg = registry()
-    if spec.needs_angle:
-        return float(ureg.Quantity(value, f"({spec.si_unit})/rev").to(spec.display_unit).magnitude)
-    return float(ureg.Quantity(value, spec.si_unit).to(spec.display_unit).magnitude)
+    source = f"({spec.si_unit})/rev" if spec.needs_angle else spec.si_unit
+
+    def convert(x):
+        return float(ureg.Quantity(x, source).to(spec.display_unit).magnitude)
+
+    if convert(0.0) == 0.0:  # a pure factor (no offset, as degC has): remember it
+        unit_memo.put(memo_key, convert(1.0))
+    return convert(value)
 
 
 def format_quantity(value: float, spec) -> str:
@@ -161,6 +177,9 @@ def to_seconds(value, label: str, error=ParameterError) -> float:
         check_value_text(shown, label, error)  # a 310-digit integer: no float, no :g
         raise error(f"{label} = {value!r} has no unit; write \"{value:g} s\" (a time such as 20s or 500ms)")
     check_value_text(shown, label, error)
+    memo_key = f"seconds|{shown}"
+    if (known := unit_memo.get(memo_key)) is not None:
+        return known
     try:
         quantity = registry().Quantity(shown)
     except Exception:
@@ -170,7 +189,9 @@ def to_seconds(value, label: str, error=ParameterError) -> float:
     import pint
 
     try:
-        return float(quantity.to("s").magnitude)
+        seconds = float(quantity.to("s").magnitude)
     except pint.errors.DimensionalityError:
         raise error(f"{label} = {shown!r} must be a time such as 20s or 500ms; it was read as "
                     f"{describe_quantity(quantity)}") from None
+    unit_memo.put(memo_key, seconds)
+    return seconds

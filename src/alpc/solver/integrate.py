@@ -225,6 +225,7 @@ class Integrator:
         self.trigger_times: list = []
         self.reversal_times: list = []
         self.reversal_quadratures: list = []
+        self.on_progress = None  # on_progress(t [s]) at each return of the compiled loop
         self._t_return = np.zeros(1)
         self._one = (np.empty(1), np.empty((1, L.N_STATES)), np.empty(1), np.empty(1), np.empty(1))
 
@@ -249,6 +250,8 @@ class Integrator:
                               switched, P)
             t_now = float(self._t_return[0])
             self.t = t_now
+            if self.on_progress is not None:
+                self.on_progress(t_now)
             if flag == CV_SUCCESS:
                 break
             if flag == CV_ROOT_RETURN:  # end-of-stroke trigger: the reversal follows after the dead time
@@ -322,7 +325,7 @@ class Integrator:
 
 def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, rtol: float = 1e-6,
               atol_scale: float = 1e-6, max_steps: int = 200_000, first_step: float = 1e-7,
-              changes=()) -> SolverOutput:
+              changes=(), on_progress=None, chunk: int | None = None, on_chunk=None) -> SolverOutput:
     """Integrate from t_out[0] = 0 to t_out[-1], returning the states at every t_out.
 
     ``atol_scale`` times each state's scale (layout.STATES) is its absolute tolerance, so one
@@ -330,30 +333,53 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     ``changes``: ``(time, packed parameters, {state index: value})`` triples, increasing in
     time: from each time on the run uses those parameters (an input schedule; the sample at
     that time still shows the old ones).
+
+    ``on_progress(t)`` [s] is called whenever the compiled loop returns to Python (each valve
+    event and each block). With ``chunk`` and ``on_chunk``, the output is kept ``chunk`` samples
+    at a time: ``on_chunk(first_index, y, direction, previous_direction, switch_time,
+    reversal_times)`` receives each full (and the last, partial) block, views into buffers that
+    are reused, so memory does not grow with the duration; the returned output then holds the
+    last block only. The samples are the same as without blocks (CVODE steps the same way), and
+    the reported wall time leaves out the time spent in ``on_chunk``.
     """
     integrator = Integrator(packed_parameters, y0, float(t_out[0]), rtol, atol_scale, max_steps, first_step)
+    integrator.on_progress = on_progress
     P = integrator.P
-    n_out = len(t_out)
-    Y = np.empty((n_out, L.N_STATES))
-    direction = np.empty(n_out)
-    previous = np.empty(n_out)
-    switched = np.empty(n_out)
+    n_total = len(t_out)
+    chunked = chunk is not None and on_chunk is not None
+    n_buf = max(2, min(int(chunk), n_total)) if chunked else n_total
+    Y = np.empty((n_buf, L.N_STATES))
+    direction = np.empty(n_buf)
+    previous = np.empty(n_buf)
+    switched = np.empty(n_buf)
     Y[0] = y0
     direction[0], previous[0], switched[0] = P[L.K_MODE_DIRECTION], P[L.K_MODE_PREVIOUS], P[L.K_MODE_SWITCH_TIME]
     out = SolverOutput(t_out, Y, direction, previous, switched)
+    pending = [(t_change, packed, states, int(np.searchsorted(t_out, t_change, side="right")))
+               for t_change, packed, states in changes if t_out[0] < t_change < t_out[-1]]
+    outside = 0.0  # [s] spent in on_chunk
     try:
-        k = 1
-        for t_change, packed, states in changes:
-            if not t_out[0] < t_change < t_out[-1]:
-                continue
-            stop = int(np.searchsorted(t_out, t_change, side="right"))  # samples up to and at t_change
-            integrator.advance(t_out[k:stop], Y[k:stop], direction[k:stop], previous[k:stop], switched[k:stop])
-            if integrator.t < t_change:  # between two samples: integrate to the change itself
-                integrator.advance_to(t_change)
-            integrator.change_parameters(packed, states)
-            k = stop
-        integrator.advance(t_out[k:], Y[k:], direction[k:], previous[k:], switched[k:])
+        g, first = 1, 0  # next global sample to fill; global index of the buffer's row 0
+        while g < n_total:
+            end = min(first + n_buf, n_total)  # the buffer holds global samples [first, end)
+            change = pending.pop(0) if pending and pending[0][3] <= end else None
+            stop = change[3] if change else end  # samples up to and at a change's time
+            a, b = g - first, stop - first
+            integrator.advance(t_out[g:stop], Y[a:b], direction[a:b], previous[a:b], switched[a:b])
+            g = stop
+            if change is not None:
+                t_change, packed, states, _ = change
+                if integrator.t < t_change:  # between two samples: integrate to the change itself
+                    integrator.advance_to(t_change)
+                integrator.change_parameters(packed, states)
+            if chunked and g == end:
+                handed = _time.perf_counter()
+                on_chunk(first, Y[:g - first], direction[:g - first], previous[:g - first], switched[:g - first],
+                         integrator.reversal_times)
+                outside += _time.perf_counter() - handed  # the caller's time is not the solver's
+                first = g
         out.statistics = integrator.statistics()
+        out.statistics["wall_time_s"] -= outside
         out.quadratures = integrator.quadratures.copy()
     except SolverError as exc:
         integrator.close()
@@ -366,7 +392,7 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     out.trigger_times = integrator.trigger_times
     out.reversal_times = integrator.reversal_times
     out.reversal_quadratures = integrator.reversal_quadratures
-    if not np.all(np.isfinite(Y)):
+    if not chunked and not np.all(np.isfinite(Y)):
         raise SolverError(f"solver returned non-finite states with {_modes_text(P)}; {ADVICE}"
                           f"{_cvode_said(out.warnings)}")
     return out

@@ -361,7 +361,7 @@ def optimise_to_folder(spec, out_dir, command: str, resume: bool = False, worker
     chosen = chosen_parameter_set(spec, outcome, command)
     curves = (simulate(chosen, spec.scenario), simulate(spec.base, spec.scenario))
     outcome.attrs.update(resumed=evaluator.resumed, seconds=evaluator.seconds)
-    with staged_output(out_dir) as stage:
+    with staged_output(out_dir, into_store=True) as stage:
         write_tables(stage, outcome)
         references.to_csv(stage / "reference-designs.csv", index=False)
         (stage / "chosen.toml").write_text(chosen.to_toml(), encoding="utf-8")

@@ -151,7 +151,7 @@ def sensitivity_to_folder(spec, out_dir, command: str, resume=False, workers=Non
             outcome = run_sensitivity(spec, evaluate, column_name)
         except SampleFailure as exc:
             frame = exc.sample
-            with staged_output(out_dir) as stage:
+            with staged_output(out_dir, into_store=True) as stage:
                 frame.to_csv(stage / "sample.csv", index=False)
                 frame[frame["status"] != "ok"].to_csv(stage / "failures.csv", index=False)
             raise SampleFailure(f"{exc} (in {Path(out_dir) / 'failures.csv'})") from None
@@ -159,7 +159,7 @@ def sensitivity_to_folder(spec, out_dir, command: str, resume=False, workers=Non
         if paper:
             references = evaluate_references(spec, out_dir, resume, dict(workers=workers, scheduler=scheduler,
                                                                          dask_local=dask_local), progress)
-    with staged_output(out_dir) as stage:
+    with staged_output(out_dir, into_store=True) as stage:
         outcome.indices.to_csv(stage / "indices.csv", index=False)
         outcome.indices.to_parquet(stage / "indices.parquet", index=False)
         outcome.sample.to_csv(stage / "sample.csv", index=False)
