@@ -12,12 +12,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from alpc.cli import data, params, simulate, study, sweep
+from alpc.cli import data, drive, params, simulate, study, sweep
 from alpc.errors import AlpcError, SolverError
 
 EXIT_BAD_INPUT, EXIT_SOLVER, EXIT_INTERRUPTED = 2, 3, 130
 
-COMMANDS = (simulate, params, study, sweep, data)  # the order of `alpc --help`
+COMMANDS = (simulate, params, study, sweep, data, drive)  # the order of `alpc --help`
 
 
 def build_parser() -> argparse.ArgumentParser:
