@@ -24,6 +24,8 @@ N_BUFFER = L.N_PARAMS + L.N_SIGNALS
 _nv_data = types.ExternalFunction("N_VGetArrayPointer", types.CPointer(types.double)(types.voidptr))
 _rhs_sig = types.intc(types.double, types.voidptr, types.voidptr, types.voidptr)
 _root_sig = types.intc(types.double, types.voidptr, types.CPointer(types.double), types.voidptr)
+# public aliases for other compiled models' callbacks (solver.vehicle_callbacks)
+nv_data, rhs_signature, root_signature = _nv_data, _rhs_sig, _root_sig
 
 
 @cfunc(_rhs_sig, cache=True)
@@ -66,17 +68,19 @@ _cvode = types.ExternalFunction(
 def advance(mem_address, y_address, t_return, t_out, k, Y, direction, previous, switched, P):
     """Call CVode for the output times t_out[k:], storing states and valve modes, until the end
     or until CVode returns anything but success (root, stop time or failure).
-    Returns (flag, next k); the time CVode stopped at is left in t_return[0]."""
+    Returns (flag, next k); the time CVode stopped at is left in t_return[0]. The number of
+    states stored is Y's width, so a composed model with more states uses the same loop."""
     mem = _voidptr(mem_address)
     yv = _voidptr(y_address)
-    y = carray(_nv_data(yv), (N_INTEGRATED,))
+    n_states = Y.shape[1]
+    y = carray(_nv_data(yv), (n_states,))
     tp = _doubleptr(t_return.ctypes.data)
     n = t_out.shape[0]
     while k < n:
         flag = _cvode(mem, t_out[k], yv, tp, 1)
         if flag != 0:
             return flag, k
-        for i in range(L.N_STATES):
+        for i in range(n_states):
             Y[k, i] = y[i]
         direction[k] = P[L.K_MODE_DIRECTION]
         previous[k] = P[L.K_MODE_PREVIOUS]

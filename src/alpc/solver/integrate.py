@@ -36,7 +36,8 @@ class SolverOutput:
     """Raw integration output: states at the output times and the valve history."""
 
     t: np.ndarray                     # [s] output times
-    y: np.ndarray                     # states, shape (len(t), N_STATES), SI
+    y: np.ndarray                     # states, shape (len(t), N_STATES), SI (then the quadratures
+                                      # if the system stores them)
     direction: np.ndarray             # valve direction in force at each output time (+1/-1)
     previous_direction: np.ndarray    # direction before the last reversal (for the transition)
     switch_time: np.ndarray           # time of the last reversal at each output time [s]
@@ -54,13 +55,38 @@ def _modes_text(P) -> str:
     return f"valve direction {int(d):+d} ({path}{pending})"
 
 
+@dataclass(frozen=True)
+class CompiledSystem:
+    """What ``integrate`` needs to know of a compiled model: its state and quadrature slots (for
+    the sizes and tolerances) and the module holding its ``rhs`` and ``root`` C callbacks. The
+    valve's mode slots stay the first ``layout.N_PARAMS`` entries of the buffer."""
+
+    states: tuple
+    quadratures: tuple
+    callbacks: str  # module name, imported lazily (it compiles and needs SUNDIALS)
+    store_quadratures: bool = False  # also keep the running integrals at every output time
+
+    @property
+    def n_states(self) -> int:
+        return len(self.states)
+
+    @property
+    def n_stored(self) -> int:
+        return self.n_states + (len(self.quadratures) if self.store_quadratures else 0)
+
+
+CONVERTOR = CompiledSystem(L.STATES, L.QUADRATURES, "alpc.solver.callbacks")
+
+
 class _Cvode:
     """One CVODE instance over a given buffer; frees its C memory on close."""
 
-    def __init__(self, y0, buffer, rtol, atol, max_steps, first_step):
-        from alpc.solver import callbacks as _callbacks
+    def __init__(self, y0, buffer, rtol, atol, max_steps, first_step, system=CONVERTOR):
+        import importlib
+
         from alpc.solver import sundials as _sundials
 
+        _callbacks = importlib.import_module(system.callbacks)
         self.libs = libs = _sundials.libraries()
         self.cv = libs["cvode"]
         self.nv = libs["nvecserial"]
@@ -69,11 +95,11 @@ class _Cvode:
             raise SolverError("SUNDIALS could not create its context")
         libs["core"].SUNContext_ClearErrHandlers(self.ctx)  # our own messages replace its stderr output
         self.buffer = buffer
-        n = _callbacks.N_INTEGRATED
+        n = system.n_states + len(system.quadratures)
         self.y = self.nv.N_VNew_Serial(n, self.ctx)
         self.atol = self.nv.N_VNew_Serial(n, self.ctx)
         full = np.ctypeslib.as_array(self.nv.N_VGetArrayPointer(self.y), (n,))
-        self.y_view, self.q_view = full[:L.N_STATES], full[L.N_STATES:]
+        self.y_view, self.q_view = full[:system.n_states], full[system.n_states:]
         np.ctypeslib.as_array(self.nv.N_VGetArrayPointer(self.atol), (n,))[:] = atol
         self.y_view[:] = y0
         self.q_view[:] = 0.0
@@ -131,26 +157,31 @@ class _Cvode:
 
 
 def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, rtol: float = 1e-6,
-              atol_scale: float = 1e-6, max_steps: int = 200_000, first_step: float = 1e-7) -> SolverOutput:
+              atol_scale: float = 1e-6, max_steps: int = 200_000, first_step: float = 1e-7,
+              system: CompiledSystem = CONVERTOR, buffer: np.ndarray | None = None) -> SolverOutput:
     """Integrate from t_out[0] = 0 to t_out[-1], returning the states at every t_out.
 
     ``atol_scale`` times each state's scale (layout.STATES) is its absolute tolerance, so one
     number means the same relative precision for pressures in Pa and positions in m.
+    ``system`` and ``buffer`` serve a composed model (the car, ``model.vehicle_layout``): its
+    slots and callbacks, and its whole user-data buffer (parameters first, then its own data);
+    by default the convertor with a buffer made from ``packed_parameters``.
     """
     from alpc.solver.callbacks import N_BUFFER
 
-    buffer = np.zeros(N_BUFFER)
-    buffer[:L.N_PARAMS] = packed_parameters
+    if buffer is None:
+        buffer = np.zeros(N_BUFFER)
+        buffer[:L.N_PARAMS] = packed_parameters
     P = buffer[:L.N_PARAMS]
-    atol = np.array([atol_scale * s.scale for s in L.STATES + L.QUADRATURES])
+    atol = np.array([atol_scale * s.scale for s in system.states + system.quadratures])
     started = _time.perf_counter()
-    solver = _Cvode(np.asarray(y0, float), buffer, rtol, atol, max_steps, first_step)
+    solver = _Cvode(np.asarray(y0, float), buffer, rtol, atol, max_steps, first_step, system)
     n_out = len(t_out)
-    Y = np.empty((n_out, L.N_STATES))
+    Y = np.zeros((n_out, system.n_stored))
     direction = np.empty(n_out)
     previous = np.empty(n_out)
     switched = np.empty(n_out)
-    Y[0] = y0
+    Y[0, :system.n_states] = y0
     direction[0], previous[0], switched[0] = P[L.K_MODE_DIRECTION], P[L.K_MODE_PREVIOUS], P[L.K_MODE_SWITCH_TIME]
     out = SolverOutput(t_out, Y, direction, previous, switched)
     from alpc.solver.callbacks import advance

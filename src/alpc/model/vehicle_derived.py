@@ -1,0 +1,93 @@
+"""From a validated parameter set and a drive cycle to the car's buffer and initial state
+(docs/theory/vehicle.md). The convertor's part is ``derived.pack`` unchanged except where the car
+takes over: the supply line is the dynamic one, fed by the tank regulator (the convertor's own
+regulator area is zero), and the test station's load (damping, spring, external torque) is gone;
+``load.inertia`` stays as the motor's own inertia."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from alpc.model import layout as L
+from alpc.model import vehicle_layout as V
+from alpc.model.derived import derived_quantities, initial_state, pack
+from alpc.physics.real_gas import density_from_pressure
+
+GRAVITY = 9.80665          # [m/s^2]
+SPEED_WIDTH = 0.1          # [m/s]  tanh width of rolling resistance and brakes near standstill [A]
+COMMAND_BAND = 0.02        # [-]    u over which the set pressure joins the minimum set pressure [A]
+
+
+def tank_wall_area(pset) -> float:
+    """[m^2] given, or a cylinder of length 3 D holding tank.volume: A = 3.5 pi D^2."""
+    area = pset["tank.wall_area"]
+    if area != "auto":
+        return area
+    D = (4.0 * pset["tank.volume"] / (3.0 * math.pi)) ** (1.0 / 3.0)
+    return 3.5 * math.pi * D * D
+
+
+def equivalent_mass(pset) -> float:
+    """m_eq = m_v (1 + k_rot) + J_m i_g^2 / r_w^2 [kg]."""
+    i_g, r_w = pset["drivetrain.gear_ratio"], pset["vehicle.wheel_radius"]
+    return pset["vehicle.mass"] * (1.0 + pset["vehicle.rotating_mass_fraction"]) + pset["load.inertia"] * i_g ** 2 / r_w ** 2
+
+
+def max_wheel_force(pset) -> float:
+    """F_max [N]: wheel force at the maximum set pressure at low speed (static intensification
+    less piston static friction, less the motor's breakout torque)."""
+    d = derived_quantities(pset)
+    p_u = (pset["regulator.max_set_pressure"] * d["A_p1"] - pset["friction.static"]) / (2.0 * d["A_h2"])
+    torque = d["D_m"] * p_u - pset["motor.breakout_torque"]
+    return pset["drivetrain.efficiency"] * pset["drivetrain.gear_ratio"] * torque / pset["vehicle.wheel_radius"]
+
+
+def initial_tank_mass(pset) -> float:
+    """[kg] air in the full tank at tank.initial_pressure (gauge) and ambient temperature."""
+    p = pset["tank.initial_pressure"] + pset["ambient.pressure"]
+    rho = density_from_pressure(p, pset["ambient.temperature"], pset["gas.gas_constant"],
+                                pset["tank.gas_model"] == "real")
+    return rho * pset["tank.volume"]
+
+
+def pack_vehicle(pset, cycle_time, cycle_speed, drive_on: bool = True) -> np.ndarray:
+    """The whole buffer (vehicle_layout) for ``pset`` on the cycle (time [s], speed [m/s])."""
+    conv = pack(pset)
+    conv[L.K_REG_ON] = 1.0
+    conv[L.K_S_REG] = 0.0  # the tank regulator (below) feeds the line instead
+    conv[L.K_P_S] = pset["ambient.pressure"] + pset["regulator.max_set_pressure"]
+    conv[L.K_B] = conv[L.K_G] = conv[L.K_T_L] = 0.0
+    car = dict(
+        V_t=pset["tank.volume"], hA_t=pset["tank.heat_transfer_coefficient"] * tank_wall_area(pset),
+        real_gas=1.0 if pset["tank.gas_model"] == "real" else 0.0,
+        S_reg_max=pset["regulator.max_area"], dp_band=pset["regulator.band"],
+        p_set_max=pset["regulator.max_set_pressure"], p_set_min=pset["regulator.min_set_pressure"],
+        m_v=pset["vehicle.mass"], m_eq=equivalent_mass(pset), CdA=pset["vehicle.drag_area"],
+        C_rr=pset["vehicle.rolling_resistance"], r_w=pset["vehicle.wheel_radius"], grade=pset["vehicle.grade"],
+        i_g=pset["drivetrain.gear_ratio"], eta_g=pset["drivetrain.efficiency"], rho_air=pset["ambient.air_density"],
+        g_n=GRAVITY, F_brake_max=pset["brake.max_force"], K_p=pset["driver.proportional_gain"],
+        K_i=pset["driver.integral_gain"], K_ff=pset["driver.feedforward_gain"], F_max=max_wheel_force(pset),
+        v_floor=SPEED_WIDTH, u_band=COMMAND_BAND, drive_on=1.0 if drive_on else 0.0,
+        n_cycle=float(len(cycle_time)),
+    )
+    t = np.asarray(cycle_time, float)
+    v = np.asarray(cycle_speed, float)
+    a = np.gradient(v, t) if len(t) > 2 else np.zeros_like(v)
+    buffer = np.zeros(V.CYCLE_OFFSET + 3 * len(t))
+    buffer[:L.N_PARAMS] = conv
+    buffer[L.N_PARAMS:V.N_PARAMS] = [car[name] for name in V.CAR_PARAMETERS]
+    buffer[V.CYCLE_OFFSET:] = np.concatenate([t, v, a])
+    return buffer
+
+
+def initial_vehicle_state(pset, speed: float = 0.0) -> np.ndarray:
+    """Full tank at ambient temperature, supply line at atmospheric pressure, car at ``speed``
+    [m/s], convertor as in ``derived.initial_state``."""
+    y = np.zeros(V.N_STATES)
+    y[:L.N_STATES] = initial_state(pset)
+    y[L.PS] = pset["ambient.pressure"]
+    y[L.W] = speed * pset["drivetrain.gear_ratio"] / pset["vehicle.wheel_radius"]
+    y[V.MT] = initial_tank_mass(pset)
+    y[V.TT] = pset["ambient.temperature"]
+    return y

@@ -1,0 +1,72 @@
+"""The composed model's layout (docs/theory/vehicle.md#states): the convertor's states, quadratures,
+parameters and signals first, unchanged (``layout``), then the car's own entries after them, so the
+convertor's ``evaluate`` works on its slice of every array and nobody renumbers it.
+
+Integrated vector: [convertor states | car states | convertor quadratures | car quadratures].
+Buffer (CVODE user data): [convertor parameters | car parameters | convertor signals | car signals |
+cycle time samples | cycle speed samples | cycle acceleration samples].
+"""
+from __future__ import annotations
+
+from alpc.model import layout as L
+from alpc.model.layout import Slot
+
+# --- the car's continuous states, after the convertor's ----------------------------------------
+CAR_STATES = (
+    Slot("tank_air_mass", "kg", 1e1, "air mass in the tank"),
+    Slot("tank_temperature", "K", 3e2, "air temperature in the tank"),
+    Slot("driver_integral", "m", 1e1, "driver's integral of the speed error, z"),
+    Slot("distance", "m", 1e3, "distance driven, s"),
+)
+STATES = L.STATES + CAR_STATES
+N_STATES = len(STATES)
+MT, TT, Z, DIST = range(L.N_STATES, N_STATES)
+
+# --- the car's quadratures, after the convertor's ----------------------------------------------
+CAR_QUADRATURES = (
+    Slot("tank_isothermal_exergy", "J", 1e5, "q_reg R T_a ln(p_t/p_atm) integrated: exergy of the removed air"),
+    Slot("tank_heat", "J", 1e5, "heat from the tank wall into the tank air"),
+    Slot("convertor_air_exergy", "J", 1e5, "q_valve R T_a ln(p_s/p_atm) integrated: air exergy into the convertor"),
+    Slot("shaft_work", "J", 1e5, "positive motor shaft work, max(T_sh, 0) omega"),
+    Slot("wheel_work", "J", 1e5, "positive traction work at the wheels, max(F_w, 0) v"),
+    Slot("wheel_drag_work", "J", 1e5, "work of the car dragging the motor, max(-F_w, 0) v"),
+    Slot("brake_work", "J", 1e5, "friction brake work, F_brake v"),
+    Slot("road_load_work", "J", 1e5, "rolling, aerodynamic and grade work, F_road v"),
+    Slot("floor_work", "J", 1e2, "work of the smooth v >= 0 floor (should stay ~0)"),
+)
+QUADRATURES = L.QUADRATURES + CAR_QUADRATURES
+N_QUAD = len(QUADRATURES)
+N_INTEGRATED = N_STATES + N_QUAD
+
+# --- the car's derived signals, after the convertor's --------------------------------------------
+CAR_SIGNALS = (
+    Slot("vehicle_speed", "m/s", 1e1, "vehicle speed v = omega r_w / i_g"),
+    Slot("reference_speed", "m/s", 1e1, "speed of the drive cycle"),
+    Slot("tank_pressure", "Pa", 1e6, "tank pressure, absolute"),
+    Slot("regulator_mass_flow", "kg/s", 1e-2, "air mass flow through the tank regulator"),
+    Slot("regulator_area", "m^2", 1e-5, "effective regulator opening"),
+    Slot("set_pressure", "Pa", 1e5, "regulator set pressure commanded by the driver, gauge"),
+    Slot("driver_command", "", 1.0, "driver command u in [-1, 1] (negative: brake)"),
+    Slot("wheel_force", "N", 1e2, "traction force at the wheels"),
+    Slot("brake_force", "N", 1e2, "friction brake force"),
+    Slot("road_load_force", "N", 1e2, "rolling + aerodynamic + grade force"),
+    Slot("tank_heat_flow", "W", 1e2, "heat flow from the wall into the tank air"),
+)
+SIGNALS = L.SIGNALS + CAR_SIGNALS
+N_SIGNALS = len(SIGNALS)
+
+# --- the car's packed parameters, after the convertor's --------------------------------------------
+CAR_PARAMETERS = (
+    "V_t", "hA_t", "real_gas", "S_reg_max", "dp_band", "p_set_max", "p_set_min",
+    "m_v", "m_eq", "CdA", "C_rr", "r_w", "grade", "i_g", "eta_g", "rho_air", "g_n",
+    "F_brake_max", "K_p", "K_i", "K_ff", "F_max", "v_floor", "u_band", "drive_on",
+    "n_cycle",
+)
+N_CAR_PARAMS = len(CAR_PARAMETERS)
+N_PARAMS = L.N_PARAMS + N_CAR_PARAMS
+CYCLE_OFFSET = N_PARAMS + N_SIGNALS  # first cycle sample in the buffer
+_base = L.N_PARAMS
+globals().update({f"K_{name.upper()}": _base + i for i, name in enumerate(CAR_PARAMETERS)})
+globals().update({f"Q_{s.name.upper()}": L.N_QUAD + i for i, s in enumerate(CAR_QUADRATURES)})
+globals().update({f"O_{s.name.upper()}": L.N_SIGNALS + i for i, s in enumerate(CAR_SIGNALS)})
+assert not set(f"K_{n.upper()}" for n in CAR_PARAMETERS) & set(vars(L)), "car names must not shadow the convertor's"

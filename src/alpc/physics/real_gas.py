@@ -1,0 +1,73 @@
+"""Peng-Robinson equation of state for air with a constant volume translation (docs/theory/vehicle.md#tank).
+
+Per unit mass, with the specific volume v = 1/rho [m^3/kg] shifted by ``VOLUME_SHIFT`` s
+(v_PR = v - s, Peneloux's idea with a constant chosen for air):
+
+    p = R T/(v_PR - b) - a alpha(T)/(v_PR^2 + 2 b v_PR - b^2),
+    a = 0.45724 R^2 T_c^2/p_c,  b = 0.07780 R T_c/p_c,
+    alpha = (1 + k (1 - sqrt(T/T_c)))^2,  k = 0.37464 + 1.54226 omega - 0.26992 omega^2.
+
+The internal energy follows from (du/dv)_T = T (dp/dT)_v - p and the heat capacity from
+c_v = c_v0 + T a alpha''(T)/(2 sqrt(2) b) ln((v_PR + (1 + sqrt 2) b)/(v_PR + (1 - sqrt 2) b)).
+Air as a pseudo-pure fluid: T_c = 132.5 K, p_c = 3.786 MPa, omega = 0.035 [L]. Untranslated PR is
+up to 8 % dense at 35 MPa, 220 K against CoolProp; the shift s = 1.2e-4 m^3/kg [C, fitted to
+CoolProp over 0.1-35 MPa, 220-320 K] brings it within 1.4 %. Valid for the gas phase above
+about 150 K.
+"""
+import math
+
+from numba import njit
+
+CRITICAL_TEMPERATURE = 132.5     # [K]  air, pseudo-pure [L]
+CRITICAL_PRESSURE = 3.786e6      # [Pa] [L]
+ACENTRIC_FACTOR = 0.035          # [-]  [L]
+VOLUME_SHIFT = 1.2e-4            # [m^3/kg] [C]
+_SQRT2 = math.sqrt(2.0)
+
+
+@njit(cache=True)
+def peng_robinson_state(density, temperature, gas_constant, cv_ideal):
+    """Pressure [Pa abs], (du/drho)_T [J m^3/kg^2] and c_v [J/(kg K)] of air at ``density``
+    [kg/m^3] and ``temperature`` [K]; ``cv_ideal`` [J/(kg K)] is the ideal-gas part.
+
+    >>> p, dudrho, cv = peng_robinson_state(1.2, 293.15, 287.0, 717.5)
+    >>> round(p / (1.2 * 287.0 * 293.15), 3)   # nearly ideal at 1 bar
+    1.0
+    """
+    R, Tc, pc = gas_constant, CRITICAL_TEMPERATURE, CRITICAL_PRESSURE
+    a = 0.45724 * R * R * Tc * Tc / pc
+    b = 0.07780 * R * Tc / pc
+    k = 0.37464 + 1.54226 * ACENTRIC_FACTOR - 0.26992 * ACENTRIC_FACTOR ** 2
+    v = 1.0 / density - VOLUME_SHIFT
+    sq = math.sqrt(temperature / Tc)
+    alpha = (1.0 + k * (1.0 - sq)) ** 2
+    dalpha = -k * (1.0 + k * (1.0 - sq)) / math.sqrt(temperature * Tc)       # d alpha / dT
+    d2alpha = 0.5 * k * (1.0 + k) / (math.sqrt(Tc) * temperature ** 1.5)    # d2 alpha / dT2
+    denominator = v * v + 2.0 * b * v - b * b
+    p = R * temperature / (v - b) - a * alpha / denominator
+    dpdT = R / (v - b) - a * dalpha / denominator
+    dudv = temperature * dpdT - p                       # (du/dv)_T
+    dudrho = -dudv / (density * density)                # dv = -drho/rho^2
+    cv = cv_ideal + temperature * a * d2alpha / (2.0 * _SQRT2 * b) * math.log(
+        (v + (1.0 + _SQRT2) * b) / (v + (1.0 - _SQRT2) * b))
+    return p, dudrho, cv
+
+
+@njit(cache=True)
+def gas_state(density, temperature, gas_constant, cv_ideal, real):
+    """(p [Pa abs], (du/drho)_T, c_v) for the ideal gas (``real`` = 0) or Peng-Robinson (1)."""
+    if real > 0.5:
+        return peng_robinson_state(density, temperature, gas_constant, cv_ideal)
+    return density * gas_constant * temperature, 0.0, cv_ideal
+
+
+def density_from_pressure(pressure, temperature, gas_constant, real) -> float:
+    """Density [kg/m^3] at ``pressure`` [Pa abs] and ``temperature`` [K] (bracketed root)."""
+    from scipy.optimize import brentq
+
+    if not real:
+        return pressure / (gas_constant * temperature)
+    ideal = pressure / (gas_constant * temperature)
+    upper = 0.999 / (0.07780 * gas_constant * CRITICAL_TEMPERATURE / CRITICAL_PRESSURE + VOLUME_SHIFT)
+    return brentq(lambda rho: peng_robinson_state(rho, temperature, gas_constant, 0.0)[0] - pressure,
+                  1e-3 * ideal, upper, xtol=1e-12, rtol=1e-13)

@@ -1,0 +1,23 @@
+"""The air tank as an open system (docs/theory/vehicle.md#tank): mass and energy balance with the
+gas leaving at the tank state and heat from a wall held at ambient temperature.
+
+    dm/dt = -q,   m du/dt = -q (h - u) + Q_w = -q p/rho + Q_w,   Q_w = h_t A_t (T_a - T),
+    du = c_v dT + (du/drho)_T drho,   drho/dt = -q/V
+    =>  dT/dt = [(-q p/rho + Q_w)/m - (du/drho)_T drho/dt] / c_v.
+"""
+from numba import njit
+
+from alpc.physics.real_gas import gas_state
+
+
+@njit(cache=True)
+def tank_rates(mass, temperature, outflow, volume, heat_conductance, ambient_temperature,
+               gas_constant, cv_ideal, real):
+    """(dm/dt [kg/s], dT/dt [K/s], p [Pa abs], Q_w [W]) for tank air ``mass`` [kg] at
+    ``temperature`` [K] losing ``outflow`` [kg/s]; ``heat_conductance`` h_t A_t [W/K]."""
+    rho = mass / volume
+    p, dudrho, cv = gas_state(rho, temperature, gas_constant, cv_ideal, real)
+    heat = heat_conductance * (ambient_temperature - temperature)
+    drho = -outflow / volume
+    dT = ((-outflow * p / rho + heat) / mass - dudrho * drho) / cv
+    return -outflow, dT, p, heat

@@ -1,0 +1,88 @@
+"""The tank's gas model and energy balance. Oracles: CoolProp (air, pseudo-pure; a test
+dependency), the exact isentrope of an adiabatic open tank, the ideal-gas closed form, and the
+isothermal limit."""
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from alpc.model.vehicle_derived import initial_tank_mass, tank_wall_area
+from alpc.parameters import load_parameter_set
+from alpc.physics.real_gas import density_from_pressure, peng_robinson_state
+from alpc.physics.tank import tank_rates
+
+CP = pytest.importorskip("CoolProp.CoolProp")
+R, CV, P_ATM, T_A = 287.0, 287.0 / 0.4, 101325.0, 293.15
+
+
+@pytest.mark.parametrize("temperature", [220.0, 250.0, 280.0, 320.0])
+def test_peng_robinson_density_within_2_percent_of_coolprop(temperature):
+    """Oracle: CoolProp air density over 0.1-35 MPa at 220-320 K; tolerance 2 % (the issue)."""
+    for p in np.geomspace(0.1e6, 35e6, 25):
+        rho = density_from_pressure(p, temperature, R, True)
+        assert rho == pytest.approx(CP.PropsSI("D", "P", p, "T", temperature, "Air"), rel=0.02), (p, temperature)
+
+
+def test_ideal_gas_is_10_percent_off_at_30_MPa():
+    """Oracle: CoolProp; the reason the real-gas model exists (ideal ~10 % off at 30 MPa, 293 K)."""
+    ideal = density_from_pressure(30e6, 293.15, R, False)
+    ratio = ideal / CP.PropsSI("D", "P", 30e6, "T", 293.15, "Air")
+    assert 1.07 < ratio < 1.14  # the ideal gas overstates the mass by about 10 %
+
+
+def test_default_tank_air_mass():
+    """Oracle: CoolProp mass of 175 L at 30 MPa gauge, 293.15 K (about 56.6 kg); 1 %."""
+    pset = load_parameter_set("city-car")
+    reference = 0.175 * CP.PropsSI("D", "P", 30e6 + P_ATM, "T", T_A, "Air")
+    assert initial_tank_mass(pset) == pytest.approx(reference, rel=0.01)
+    # the tank's own wall: a cylinder L = 3 D of 175 L
+    D = (4 * 0.175 / (3 * np.pi)) ** (1 / 3)
+    assert tank_wall_area(pset) == pytest.approx(np.pi * D * 3 * D + 2 * np.pi * D ** 2 / 4, rel=1e-12)
+
+
+def _blow_down(real, conductance, p_end, q=0.05, volume=0.175):
+    m0 = volume * density_from_pressure(30e6 + P_ATM, T_A, R, real)
+
+    def rates(t, y):
+        dm, dT, p, heat = tank_rates(y[0], y[1], q, volume, conductance, T_A, R, CV, 1.0 if real else 0.0)
+        return [dm, dT]
+
+    def reached(t, y):
+        return tank_rates(y[0], y[1], q, volume, conductance, T_A, R, CV, 1.0 if real else 0.0)[2] - p_end
+    reached.terminal = True
+    sol = solve_ivp(rates, (0.0, 1e4), [m0, T_A], events=reached, rtol=1e-10, atol=1e-10, method="LSODA")
+    return sol.y[:, -1], m0
+
+
+def test_adiabatic_blow_down_matches_coolprop_isentrope():
+    """Oracle: with the gas leaving at the tank state, the gas left in an adiabatic tank follows
+    its isentrope exactly; CoolProp's T(p = 10 MPa, s = s(30 MPa, 293.15 K)); tolerance 2 K."""
+    (m, T), _ = _blow_down(True, 0.0, 10e6 + P_ATM)
+    s0 = CP.PropsSI("S", "P", 30e6 + P_ATM, "T", T_A, "Air")
+    reference = CP.PropsSI("T", "P", 10e6 + P_ATM, "S", s0, "Air")
+    assert T == pytest.approx(reference, abs=2.0)
+    assert T < 230.0  # a real cooling, not a trivially isothermal tank
+
+
+def test_ideal_adiabatic_blow_down_closed_form():
+    """Oracle: ideal gas isentrope T = T0 (p/p0)^((kappa-1)/kappa); 1e-6 relative."""
+    (m, T), _ = _blow_down(False, 0.0, 10e6 + P_ATM)
+    assert T == pytest.approx(T_A * ((10e6 + P_ATM) / (30e6 + P_ATM)) ** (0.4 / 1.4), rel=1e-6)
+
+
+def test_isothermal_limit():
+    """Oracle: a wall conductance far above the flow's cooling keeps T_t = T_a (0.05 K), and the
+    mass left is then CoolProp's density at 10 MPa, T_a (PR within 2 %)."""
+    (m, T), _ = _blow_down(True, 1e7, 10e6 + P_ATM, q=0.01)
+    assert T == pytest.approx(T_A, abs=0.05)
+    assert m / 0.175 == pytest.approx(CP.PropsSI("D", "P", 10e6 + P_ATM, "T", T_A, "Air"), rel=0.02)
+
+
+def test_energy_derivatives_are_consistent():
+    """Oracle: thermodynamic consistency of the compiled PR functions: (du/drho)_T from the
+    pressure equals -(T dp/dT - p)/rho^2 by central differences, 1e-6 relative."""
+    rho, T = 300.0, 260.0
+    p, dudrho, cv = peng_robinson_state(rho, T, R, CV)
+    h = 1e-4 * T
+    dpdT = (peng_robinson_state(rho, T + h, R, CV)[0] - peng_robinson_state(rho, T - h, R, CV)[0]) / (2 * h)
+    assert dudrho == pytest.approx(-(T * dpdT - p) / rho ** 2, rel=1e-6)
+    assert cv > CV  # the real gas stores more energy per kelvin at high density
