@@ -169,3 +169,14 @@ def signals_on_samples(t, Y, B, direction, previous, switched):
         evaluate_vehicle(t[k], y, Bk, dy, qd)
         out[k] = Bk[V.N_PARAMS:V.N_PARAMS + V.N_SIGNALS]
     return out
+
+
+def road_load_python(v, pset):
+    """F_road [N] at speed(s) ``v`` [m/s] from a parameter set (the compiled ``road_load``'s
+    equation, for analysis and tests)."""
+    from alpc.model.vehicle_derived import GRAVITY, SPEED_WIDTH
+
+    m, th = pset["vehicle.mass"], pset["vehicle.grade"]
+    v = np.asarray(v, float)
+    return (pset["vehicle.rolling_resistance"] * m * GRAVITY * math.cos(th) * np.tanh(v / SPEED_WIDTH)
+            + 0.5 * pset["ambient.air_density"] * pset["vehicle.drag_area"] * v * np.abs(v) + m * GRAVITY * math.sin(th))

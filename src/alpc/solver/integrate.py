@@ -65,6 +65,8 @@ class CompiledSystem:
     quadratures: tuple
     callbacks: str  # module name, imported lazily (it compiles and needs SUNDIALS)
     store_quadratures: bool = False  # also keep the running integrals at every output time
+    max_step: float = 0.0  # [s] largest step (0: unlimited); a model driven by an input that can
+    # start from rest (a drive cycle) needs one, or BDF steps over the input's first pulse
 
     @property
     def n_states(self) -> int:
@@ -115,6 +117,7 @@ class _Cvode:
             cv.CVodeSetUserData(mem, buffer.ctypes.data),
             cv.CVodeSetMaxNumSteps(mem, max_steps),
             cv.CVodeSetInitStep(mem, first_step),
+            cv.CVodeSetMaxStep(mem, system.max_step),
             cv.CVodeRootInit(mem, 1, _callbacks.root.address),
         ]
         direction = (ctypes.c_int * 1)(1)
@@ -199,7 +202,10 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
                 P[L.K_MODE_PENDING] = 1.0
                 if P[L.K_T_D] <= 0.0:
                     _reverse(solver, P, t_now, out)
-                else:
+                elif solver.cv.CVodeSetStopTime(solver.mem, t_now + P[L.K_T_D]) != 0:
+                    # CVODE refuses a stop time behind its internal time (a step longer than the
+                    # dead time, as when a car creeps): restart at the trigger, then it is ahead
+                    solver.restart(t_now)
                     solver.cv.CVodeSetStopTime(solver.mem, t_now + P[L.K_T_D])
             elif flag == 1:  # stop time reached: the valve reverses now
                 _reverse(solver, P, t_now, out)

@@ -1,0 +1,67 @@
+"""The energy accounts of a drive (docs/theory/vehicle.md#energy-accounts): from the tank's
+exergy to the work at the wheels, each stage integrated by the model itself (quadratures), and
+the losses between them."""
+from __future__ import annotations
+
+import math
+
+CHAIN = ("tank_exergy_used", "supply_exergy", "convertor_air_exergy", "hydraulic_work", "shaft_work", "wheel_work")
+LOSSES = (  # (name, upstream, downstream): what is lost between two stages of CHAIN
+    ("regulator_throttling", "tank_exergy_used", "supply_exergy"),
+    ("supply_line_storage", "supply_exergy", "convertor_air_exergy"),
+    ("convertor_exhaust_and_oil_path", "convertor_air_exergy", "hydraulic_work"),
+    ("motor_friction", "hydraulic_work", "shaft_work"),
+    ("drivetrain", "shaft_work", "wheel_work"),
+)
+
+
+def tank_exergy(mass, temperature, volume, gas_constant, cv, ambient_pressure, ambient_temperature) -> float:
+    """Closed-system exergy [J] of the tank air, ideal-gas relations at its density and
+    temperature: m [c_v (T - T_a) + p_a (v - v_a) - T_a (s - s_a)]."""
+    if mass <= 0.0:
+        return 0.0
+    R, T, Ta, pa = gas_constant, temperature, ambient_temperature, ambient_pressure
+    v = volume / mass
+    p = R * T / v
+    va = R * Ta / pa
+    ds = (cv + R) * math.log(T / Ta) - R * math.log(p / pa)
+    return mass * (cv * (T - Ta) + pa * (v - va) - Ta * ds)
+
+
+def energy_accounts(result) -> dict:
+    """Every stage [J], the losses between them [J], the kinetic-energy change [J], the balance
+    at the wheels and the efficiencies of the chain."""
+    q = result.quadratures
+    pset = result.parameters
+    from alpc.model.vehicle_derived import equivalent_mass
+
+    R, kappa = pset["gas.gas_constant"], pset["gas.heat_capacity_ratio"]
+    cv = R / (kappa - 1.0)
+    args = (pset["tank.volume"], R, cv, pset["ambient.pressure"], pset["ambient.temperature"])
+    m0, T0 = result.initial_state["tank_air_mass"], result.initial_state["tank_temperature"]
+    m1, T1 = float(result["tank_air_mass"][-1]), float(result["tank_temperature"][-1])
+    v0, v1 = float(result["vehicle_speed"][0]), float(result["vehicle_speed"][-1])
+    m_eq = equivalent_mass(pset)
+    stages = {
+        "tank_exergy_used": q["tank_isothermal_exergy"],
+        "tank_exergy_change": tank_exergy(m0, T0, *args) - tank_exergy(m1, T1, *args),
+        "supply_exergy": q["supply_air_exergy"],
+        "convertor_air_exergy": q["convertor_air_exergy"],
+        "hydraulic_work": q["hydraulic_work"],
+        "shaft_work": q["shaft_work"],
+        "wheel_work": q["wheel_work"],
+        "wheel_drag_work": q["wheel_drag_work"],
+        "brake_work": q["brake_work"],
+        "road_load_work": q["road_load_work"],
+        "kinetic_energy_change": 0.5 * m_eq * (v1 ** 2 - v0 ** 2),
+    }
+    losses = {name: stages[a] - stages[b] for name, a, b in LOSSES}
+    efficiencies = {f"{b}_per_{a}": (stages[b] / stages[a] if stages[a] > 0 else float("nan"))
+                    for _, a, b in LOSSES}
+    efficiencies["wheel_work_per_tank_exergy_used"] = (
+        stages["wheel_work"] / stages["tank_exergy_used"] if stages["tank_exergy_used"] > 0 else float("nan"))
+    # wheel balance: net traction = road load + brakes + kinetic energy change
+    net = stages["wheel_work"] - stages["wheel_drag_work"]
+    sinks = stages["road_load_work"] + stages["brake_work"] + stages["kinetic_energy_change"]
+    return {"stages": stages, "losses": losses, "efficiencies": efficiencies,
+            "wheel_balance_error": (net - sinks) / max(abs(net), 1e-9)}

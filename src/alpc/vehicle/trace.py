@@ -1,0 +1,85 @@
+"""How well a drive follows its cycle (docs/theory/vehicle.md#range): the tolerance band, the
+time outside it, the trace-lost rule of a range run, and the SAE J2951 ratings.
+
+All functions take sampled arrays: ``t`` [s], driven speed ``v`` and cycle speed ``v_ref`` [m/s].
+"""
+from __future__ import annotations
+
+import numpy as np
+
+BAND_MARGIN = 2.0 * 0.44704   # [m/s] 2 mph = 3.2 km/h (SAE J1634 / J2951 style)
+BAND_WINDOW = 1.0             # [s] the band takes the extreme of v_ref over [t - 1 s, t + 1 s]
+LOST_AFTER = 2.0              # [s] below the lower band this long: the car cannot follow
+
+
+def tolerance_band(t, v_ref, window: float = BAND_WINDOW, margin: float = BAND_MARGIN):
+    """(lower, upper) [m/s]: min/max of v_ref over [t - window, t + window] -/+ margin; the lower
+    band is not below zero."""
+    t = np.asarray(t, float)
+    v_ref = np.asarray(v_ref, float)
+    lo = np.searchsorted(t, t - window - 1e-9, side="left")
+    hi = np.searchsorted(t, t + window + 1e-9, side="right")
+    lower = np.array([v_ref[a:b].min() for a, b in zip(lo, hi)]) - margin
+    upper = np.array([v_ref[a:b].max() for a, b in zip(lo, hi)]) + margin
+    return np.maximum(lower, 0.0), upper
+
+
+def _durations(t):
+    dt = np.diff(t, append=t[-1])  # each sample stands for the interval that follows it
+    return dt
+
+
+def time_outside_band(t, v, v_ref) -> float:
+    """[s] total time with v below the lower or above the upper band."""
+    lower, upper = tolerance_band(t, v_ref)
+    outside = (v < lower) | (v > upper)
+    return float(np.sum(_durations(np.asarray(t, float))[outside]))
+
+
+def trace_lost_time(t, v, v_ref, hold: float = LOST_AFTER):
+    """[s] the first time at which v has been below the lower band for more than ``hold``
+    seconds without a break, or None if that never happens."""
+    t = np.asarray(t, float)
+    lower, _ = tolerance_band(t, v_ref)
+    below = v < lower
+    start = None
+    for k in range(len(t)):
+        if below[k]:
+            if start is None:
+                start = t[k]
+            if t[k] - start > hold:
+                return float(t[k])
+        else:
+            start = None
+    return None
+
+
+def _tractive_energy(t, v, m_eq, road_load):
+    """Positive tractive work [J] of a speed trace: sum of max(F_road(v) + m_eq a, 0) v dt."""
+    a = np.gradient(v, t)
+    force = road_load(v) + m_eq * a
+    return float(np.sum(np.maximum(force, 0.0) * v * _durations(t)))
+
+
+def _inertial_work(t, v, m_eq):
+    a = np.gradient(v, t)
+    return float(np.sum(np.maximum(m_eq * a, 0.0) * v * _durations(t)))
+
+
+def j2951_ratings(t, v, v_ref, m_eq: float, road_load) -> dict:
+    """SAE J2951 drive-quality metrics: ``rmsse_kmh`` (root-mean-square speed error),
+    ``energy_rating_pct`` ER, ``distance_rating_pct`` DR, ``inertial_work_rating_pct`` IWR, each
+    (driven - cycle)/cycle in percent; ``road_load(v)`` gives F_road [N] at speed v [m/s]."""
+    t, v, v_ref = (np.asarray(x, float) for x in (t, v, v_ref))
+    dt = _durations(t)
+    ce = _tractive_energy(t, v_ref, m_eq, road_load)
+    de = _tractive_energy(t, v, m_eq, road_load)
+    dc, dd = float(np.sum(v_ref * dt)), float(np.sum(v * dt))
+    iwc, iwd = _inertial_work(t, v_ref, m_eq), _inertial_work(t, v, m_eq)
+
+    def pct(driven, cycle):
+        return 100.0 * (driven - cycle) / cycle if cycle > 0 else float("nan")
+
+    return {"rmsse_kmh": float(np.sqrt(np.mean((v - v_ref) ** 2))) * 3.6,
+            "energy_rating_pct": pct(de, ce), "distance_rating_pct": pct(dd, dc),
+            "inertial_work_rating_pct": pct(iwd, iwc)}

@@ -1,0 +1,182 @@
+"""The car around the convertor (docs/theory/vehicle.md), end to end. Oracles: the analytic
+coast-down, the steady-cruise power balance, conservation of air mass (tank loss = integrated
+regulator flow), the energy chain's order (second law) and the wheel balance (work = road load +
+brakes + kinetic energy), the regulator's droop law, and the issue's sizing targets."""
+import json
+
+import numpy as np
+import pytest
+
+from alpc import cli
+from alpc.model.vehicle_derived import equivalent_mass
+from alpc.parameters import load_parameter_set
+from alpc.vehicle.cycles import DriveCycle, load_cycle
+from alpc.vehicle.drive import drive
+from alpc.vehicle.energy import CHAIN, energy_accounts
+from alpc.vehicle.summary import drive_summary
+from alpc.vehicle.trace import tolerance_band
+
+KMH = 1 / 3.6
+
+
+@pytest.fixture(scope="module")
+def wltc1():
+    """The default car on a full WLTC class 1 (the issue's headline run)."""
+    return drive("city-car", "wltc-class1")
+
+
+def test_default_car_follows_wltc_class1_within_the_band(wltc1):
+    """Oracle: the issue: within +-3.2 km/h / +-1 s of the cycle, nowhere more than 2 s outside
+    the band; and the distance equals the cycle's to 1 % (J2951 DR)."""
+    r = wltc1
+    lower, upper = tolerance_band(r.t, r["reference_speed"])
+    outside = (r["vehicle_speed"] < lower) | (r["vehicle_speed"] > upper)
+    longest, run = 0, 0
+    for o in outside:
+        run = run + 1 if o else 0
+        longest = max(longest, run)
+    assert longest * 0.1 <= 2.0
+    assert r["distance"][-1] == pytest.approx(r.cycle.distance, rel=0.01)
+
+
+def test_air_removed_equals_integrated_regulator_flow(wltc1):
+    """Oracle: conservation of air: tank mass lost = integral of the regulator flow, 1e-6 relative."""
+    r = wltc1
+    removed = r.initial_state["tank_air_mass"] - r["tank_air_mass"][-1]
+    assert removed > 1.0
+    assert removed == pytest.approx(r.quadratures["regulator_air_mass"], rel=1e-6)
+
+
+def test_energy_chain_is_ordered_and_the_wheel_balance_closes(wltc1):
+    """Oracle: second law along the chain (tank exergy >= supply >= convertor air >= hydraulic >=
+    shaft >= wheel) and the wheel balance: net traction = road load + brakes + kinetic energy
+    change, 0.5 %."""
+    acc = energy_accounts(wltc1)
+    values = [acc["stages"][k] for k in CHAIN]
+    assert all(a >= b for a, b in zip(values, values[1:])), values
+    assert values[-1] > 0.0
+    assert abs(acc["wheel_balance_error"]) < 5e-3
+
+
+def test_regulator_holds_the_set_pressure_within_its_band(wltc1):
+    """Oracle: the droop law: while the tank is above the set pressure and the command is steady
+    (the line's time constant is below a millisecond), p_set - band <= p_s (gauge) <= p_set (+1 kPa)."""
+    r = wltc1
+    pset = r.parameters
+    band, p_atm = pset["regulator.band"], pset["ambient.pressure"]
+    p_set, p_s = r["set_pressure"], r["supply_pressure"] - p_atm
+    steady = np.zeros(len(r.t), bool)  # the command changes by < 20 kPa over the neighbouring samples
+    steady[1:-1] = np.maximum(np.abs(np.diff(p_set)[:-1]), np.abs(np.diff(p_set)[1:])) < 2e4
+    steady &= (p_set > 0.2e6) & (r["tank_pressure"] > p_set + p_atm + band)
+    assert steady.sum() > 100
+    assert np.all(p_s[steady] <= p_set[steady] + 1e3)
+    assert np.all(p_s[steady] >= p_set[steady] - band - 1e3)
+
+
+def test_regulator_follows_the_tank_below_the_set_pressure():
+    """Oracle: below p_set the regulator is wide open: p_s <= p_t and within the valve's drop of it."""
+    pset = load_parameter_set("city-car").with_values({"tank.initial_pressure": "1.3 MPa"}, numbers_are_si=False)
+    r = drive(pset, "constant:45km/h:150s")
+    low = r["tank_pressure"] < r["set_pressure"] + pset["ambient.pressure"]
+    assert low.sum() > 50
+    p_t, p_s = r["tank_pressure"][low], r["supply_pressure"][low]
+    assert np.all(p_s <= p_t + 1e3)
+    assert np.median(p_t - p_s) < 0.05e6
+
+
+def test_coast_down_matches_the_analytic_solution():
+    """Oracle: m_eq dv/dt = -(A + C v^2), v = sqrt(A/C) tan(atan(v0 sqrt(C/A)) - sqrt(A C) t/m_eq),
+    with the drive shut off and a frictionless motor freewheeling through a large make-up valve; 0.5 %."""
+    pset = load_parameter_set("city-car").with_values({
+        "motor.breakout_torque": "0 N*m", "motor.coulomb_torque": "0 N*m", "motor.internal_leakage": "0 m^3/(s*Pa)",
+        "motor.external_leakage": "0 m^3/(s*Pa)", "line.makeup_valve_diameter": "60 mm",
+        "check_valve.cracking_pressure_suction": "0.001 MPa", "check_valve.opening_pressure_band": "0.002 MPa"},
+        numbers_are_si=False)
+    v0 = 60 * KMH
+    r = drive(pset, DriveCycle("coast", np.array([0.0, 60.0]), np.array([0.0, 0.0])), drive_on=False,
+              initial_speed=v0)
+    m = equivalent_mass(pset)
+    A = pset["vehicle.rolling_resistance"] * pset["vehicle.mass"] * 9.80665
+    C = 0.5 * pset["ambient.air_density"] * pset["vehicle.drag_area"]
+    analytic = np.sqrt(A / C) * np.tan(np.arctan(v0 * np.sqrt(C / A)) - np.sqrt(A * C) * r.t / m)
+    moving = analytic > 2.0
+    assert moving.sum() > 300
+    np.testing.assert_allclose(r["vehicle_speed"][moving], analytic[moving], rtol=5e-3)
+
+
+def test_steady_cruise_wheel_power_equals_road_load_power():
+    """Oracle: at constant speed the wheels deliver the road-load power (no brakes, no
+    acceleration): the work over the last 40 s agree to 1 %."""
+    r = drive("city-car", "constant:50km/h:120s")
+    k = r.t >= 80.0
+    a, b = np.nonzero(k)[0][[0, -1]]
+    wheel = (r["wheel_work"][b] - r["wheel_work"][a]) - (r["wheel_drag_work"][b] - r["wheel_drag_work"][a])
+    road = r["road_load_work"][b] - r["road_load_work"][a]
+    assert r["brake_work"][b] - r["brake_work"][a] < 1e-3 * road
+    assert wheel == pytest.approx(road, rel=0.01)
+    assert np.abs(r["vehicle_speed"][k] - 50 * KMH).max() < 3.2 * KMH
+
+
+def test_sizing_rule_top_speed_and_acceleration():
+    """Oracle: the city-car's sizing targets: 0-50 km/h within 15 s and 65 km/h on the flat, full tank."""
+    cycle = DriveCycle("flat out", np.array([0.0, 1.0, 50.0]), np.array([0.0, 75 * KMH, 75 * KMH]))
+    r = drive("city-car", cycle)
+    v = r["vehicle_speed"]
+    assert r.t[np.argmax(v >= 50 * KMH)] < 15.0 and v.max() >= 50 * KMH
+    assert v[-1] >= 65 * KMH
+
+
+@pytest.mark.parametrize("gas_model", ["ideal", "real"])
+def test_mass_balance_for_both_gas_models(gas_model):
+    """Oracle: conservation of air mass, 1e-6 relative, for either gas model; the ideal tank holds
+    about 10 % more air at 30 MPa (CoolProp: real gas is less dense)."""
+    pset = load_parameter_set("city-car").with_values({"tank.gas_model": gas_model})
+    c = load_cycle("wltc-class1")
+    short = DriveCycle("wltc1 0-120 s", c.time[:121], c.speed[:121])
+    r = drive(pset, short)
+    removed = r.initial_state["tank_air_mass"] - r["tank_air_mass"][-1]
+    assert removed == pytest.approx(r.quadratures["regulator_air_mass"], rel=1e-6)
+    expected = 62.8 if gas_model == "ideal" else 56.9
+    assert r.initial_state["tank_air_mass"] == pytest.approx(expected, rel=0.01)
+
+
+def test_cli_drive_writes_summary_with_the_issue_keys(tmp_path, capsys):
+    """Oracle: the issue's summary contract; the JSON agrees with the API's summary."""
+    out = tmp_path / "d"
+    assert cli.main(["drive", "--cycle", "constant:30km/h:40s", "--out", str(out), "--no-plot"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    keys = {"distance_km", "duration_s", "cycles_completed", "end_reason", "range_km", "tank_initial_air_kg",
+            "air_used_kg", "air_per_km_g", "tank_pressure_end_MPa", "tank_exergy_used_kJ", "supply_exergy_kJ",
+            "convertor_air_exergy_kJ", "hydraulic_work_kJ", "shaft_work_kJ", "wheel_work_kJ", "brake_work_kJ",
+            "road_load_work_kJ", "efficiencies", "Wh_per_km", "rmsse_kmh", "time_outside_band_s",
+            "energy_rating_pct", "distance_rating_pct", "inertial_work_rating_pct"}
+    assert keys <= set(s)
+    assert s["end_reason"] == "cycle_done" and s["range_km"] is None
+    assert s["air_per_km_g"] == pytest.approx(s["air_used_kg"] * 1e3 / s["distance_km"], rel=1e-9)
+    assert {p.name for p in out.iterdir()} == {"timeseries.csv", "summary.json", "parameters.toml"}
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--cycle", "wltc-clas1"], "did you mean wltc-class1"),
+    (["--set", "tank.volume=0L"], r"tank.volume = 0 L must be > 0 L"),
+    (["--set", "regulator.max_set_pressure=40MPa"], r"regulator.max_set_pressure = 40 MPa must be below tank.initial_pressure"),
+    (["--set", "drivetrain.gear_ratio=0"], r"drivetrain.gear_ratio = 0 must be > 0"),
+    (["--repeat", "0"], r"--repeat '0' must be a whole number"),
+])
+def test_cli_drive_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, argv, match):
+    """Oracle: the issue's bad-input contract: one line on stderr, exit 2, no output folder."""
+    import re
+
+    out = tmp_path / "bad"
+    assert cli.main(["drive", "--out", str(out), *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and re.search(match, err[0]), err
+    assert not out.exists()
+
+
+def test_cli_drive_bad_cycle_file(tmp_path, capsys):
+    """Oracle: a cycle file that does not parse: exit 2 naming row and column."""
+    bad = tmp_path / "c.csv"
+    bad.write_text("time [s],speed [km/h]\n0,0\n1,x\n")
+    assert cli.main(["drive", "--cycle", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "row 3, column 'speed [km/h]'" in capsys.readouterr().err
