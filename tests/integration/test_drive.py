@@ -180,3 +180,34 @@ def test_cli_drive_bad_cycle_file(tmp_path, capsys):
     bad.write_text("time [s],speed [km/h]\n0,0\n1,x\n")
     assert cli.main(["drive", "--cycle", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert "row 3, column 'speed [km/h]'" in capsys.readouterr().err
+
+
+def test_range_run_ends_with_a_reason_and_the_loss_chain_explains_it(tmp_path, capsys):
+    """Oracle: with a 25 L tank the car empties within one WLTC class 1: the run ends at the first
+    moment the tank is below p_set,max + band (tank_empty), the range is the distance there, and the
+    losses of the chain add up to tank exergy - wheel work (1e-9). The report is written."""
+    out = tmp_path / "range"
+    code = cli.main(["drive", "--set", "tank.volume=25L", "--repeat", "until-empty", "--out", str(out)])
+    assert code == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["end_reason"] == "tank_empty"
+    assert 0.3 < s["range_km"] < 8.0 and s["range_km"] == s["distance_km"]
+    limit = 1.0 + 0.05  # regulator.max_set_pressure + regulator.band [MPa gauge]
+    assert s["tank_pressure_end_MPa"] == pytest.approx(limit, abs=0.05)
+    assert sum(s["losses_kJ"].values()) == pytest.approx(s["tank_exergy_used_kJ"] - s["wheel_work_kJ"], rel=1e-9)
+    assert {"report.md", "report.html", "energy_chain.png", "speed.png", "tank.png", "pressures.png"} <= {
+        p.name for p in out.iterdir()}
+    assert "regulator throttling" in (out / "report.md").read_text()
+
+
+def test_range_run_ends_when_the_trace_is_lost():
+    """Oracle: on a 12 % grade the car cannot hold 60 km/h (grade force alone is 530 N, about
+    9 kW): the run ends with trace_lost while the tank is still full (> 25 MPa)."""
+    from alpc.vehicle.range import drive_scenario
+
+    pset = load_parameter_set("city-car").with_values({"vehicle.grade": "6.84 deg"}, numbers_are_si=False)
+    r, reason, cycles = drive_scenario(pset, "constant:60km/h:120s", "until-empty")
+    assert reason == "trace_lost"
+    assert r["tank_pressure"][-1] > 25e6
+    lower = tolerance_band(r.t, r["reference_speed"])[0]
+    assert r["vehicle_speed"][-1] < lower[-1]

@@ -103,8 +103,8 @@ class _Cvode:
         full = np.ctypeslib.as_array(self.nv.N_VGetArrayPointer(self.y), (n,))
         self.y_view, self.q_view = full[:system.n_states], full[system.n_states:]
         np.ctypeslib.as_array(self.nv.N_VGetArrayPointer(self.atol), (n,))[:] = atol
-        self.y_view[:] = y0
-        self.q_view[:] = 0.0
+        self.y_view[:] = y0[:system.n_states]
+        self.q_view[:] = y0[system.n_states:] if len(y0) == n else 0.0  # a continued run brings its integrals
         self.mem = ctypes.c_void_p(self.cv.CVodeCreate(2, self.ctx))
         self.A = libs["sunmatrixdense"].SUNDenseMatrix(n, n, self.ctx)
         self.LS = libs["sunlinsoldense"].SUNLinSol_Dense(self.y, self.A, self.ctx)
@@ -168,7 +168,9 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     number means the same relative precision for pressures in Pa and positions in m.
     ``system`` and ``buffer`` serve a composed model (the car, ``model.vehicle_layout``): its
     slots and callbacks, and its whole user-data buffer (parameters first, then its own data);
-    by default the convertor with a buffer made from ``packed_parameters``.
+    by default the convertor with a buffer made from ``packed_parameters``. A ``y0`` holding the
+    quadratures too (states then quadratures) continues a previous run's integrals; the valve
+    mode it continues from is the buffer's mode slots.
     """
     from alpc.solver.callbacks import N_BUFFER
 
@@ -184,7 +186,7 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     direction = np.empty(n_out)
     previous = np.empty(n_out)
     switched = np.empty(n_out)
-    Y[0, :system.n_states] = y0
+    Y[0, :min(len(y0), system.n_stored)] = np.asarray(y0)[:system.n_stored]
     direction[0], previous[0], switched[0] = P[L.K_MODE_DIRECTION], P[L.K_MODE_PREVIOUS], P[L.K_MODE_SWITCH_TIME]
     out = SolverOutput(t_out, Y, direction, previous, switched)
     from alpc.solver.callbacks import advance

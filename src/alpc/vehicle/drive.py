@@ -62,12 +62,15 @@ def check_drive_parameters(pset) -> None:
 
 def drive(parameters: ParameterSet | str = "city-car", cycle: DriveCycle | str = "wltc-class1",
           repeat: int = 1, output_step: float = 0.1, rtol: float = 1e-5, atol: float = 1e-6,
-          drive_on: bool = True, initial_speed: float = 0.0, max_steps: int = 2_000_000) -> DriveResult:
+          drive_on: bool = True, initial_speed: float = 0.0, max_steps: int = 5_000_000,
+          stop=None) -> DriveResult:
     """Drive ``cycle`` ``repeat`` times with the car of ``parameters``.
 
     ``output_step`` [s] between stored samples; ``rtol``/``atol`` as in ``simulate``;
     ``drive_on = False`` shuts the regulator and the brakes (a coast-down from ``initial_speed``
-    [m/s]). Raises ParameterError/ScenarioError/DataError for bad input, SolverError on failure.
+    [m/s]). Each repeat is one integration continued from the last (states, integrals and valve
+    mode); ``stop(result)`` (optional) is asked after each repeat and ends the drive when true.
+    Raises ParameterError/ScenarioError/DataError for bad input, SolverError on failure.
     """
     from alpc.model.vehicle_derived import initial_vehicle_state, pack_vehicle
     from alpc.model.vehicle_system import signals_on_samples
@@ -80,23 +83,54 @@ def drive(parameters: ParameterSet | str = "city-car", cycle: DriveCycle | str =
         raise ScenarioError(f"repeat = {repeat!r} must be a whole number >= 1")
     if not (0.0 < output_step <= 10.0 and math.isfinite(output_step)):
         raise ScenarioError(f"output_step = {output_step!r} must be > 0 s and <= 10 s")
-    run = base.repeated(repeat) if repeat > 1 else base
-    n_out = int(math.floor(run.duration / output_step + 1e-9)) + 1
-    t = np.linspace(0.0, (n_out - 1) * output_step, n_out)
-    buffer = pack_vehicle(pset, run.time, run.speed, drive_on=drive_on)
+    n_out = int(math.floor(base.duration / output_step + 1e-9)) + 1
+    t_local = np.linspace(0.0, (n_out - 1) * output_step, n_out)
+    buffer = pack_vehicle(pset, base.time, base.speed, drive_on=drive_on)
     y0 = initial_vehicle_state(pset, speed=initial_speed)
     system = CompiledSystem(V.STATES, V.QUADRATURES, SYSTEM_CALLBACKS, store_quadratures=True,
                             max_step=MAX_STEP)
-    raw = integrate(None, y0, t, rtol=rtol, atol_scale=atol, max_steps=max_steps, system=system, buffer=buffer)
-    sig = signals_on_samples(t, raw.y, buffer, raw.direction, raw.previous_direction, raw.switch_time)
+    times, rows, sigs, directions = [], [], [], []
+    totals: dict = {}
+    y_start = y0
+    result = None
+    for k in range(repeat):
+        raw = integrate(None, y_start, t_local, rtol=rtol, atol_scale=atol, max_steps=max_steps,
+                        system=system, buffer=buffer)
+        sig = signals_on_samples(t_local, raw.y, buffer, raw.direction, raw.previous_direction, raw.switch_time)
+        first = 0 if k == 0 else 1  # a repeat starts where the last ended: drop the shared sample
+        times.append(t_local[first:] + k * (t_local[-1]))
+        rows.append(raw.y[first:])
+        sigs.append(sig[first:])
+        directions.append(raw.direction[first:])
+        raw.statistics["reversals"] = len(raw.reversal_times)
+        for key, value in raw.statistics.items():
+            totals[key] = totals.get(key, 0) + value
+        # continue from here: states and integrals, and the valve mode in local time of the next repeat
+        y_start = raw.y[-1].copy()
+        buffer[L.K_MODE_DIRECTION] = raw.direction[-1]
+        buffer[L.K_MODE_PREVIOUS] = raw.previous_direction[-1]
+        buffer[L.K_MODE_SWITCH_TIME] = raw.switch_time[-1] - t_local[-1]
+        if buffer[L.K_MODE_PENDING] > 0.5:  # a reversal due within the dead time: made at the restart
+            buffer[L.K_MODE_PREVIOUS] = buffer[L.K_MODE_DIRECTION]
+            buffer[L.K_MODE_DIRECTION] = -buffer[L.K_MODE_DIRECTION]
+            buffer[L.K_MODE_SWITCH_TIME] = 0.0
+            buffer[L.K_MODE_PENDING] = 0.0
+        result = _assemble(pset, base.repeated(k + 1), times, rows, sigs, directions, totals, y0)
+        if stop is not None and stop(result):
+            break
+    return result
 
+
+def _assemble(pset, cycle, times, rows, sigs, directions, totals, y0) -> DriveResult:
+    t = np.concatenate(times)
+    Y = np.concatenate(rows)
+    S = np.concatenate(sigs)
     signals, units = {}, {}
     for i, slot in enumerate(V.STATES + V.QUADRATURES):
-        signals[slot.name], units[slot.name] = raw.y[:, i], slot.unit
+        signals[slot.name], units[slot.name] = Y[:, i], slot.unit
     for i, slot in enumerate(V.SIGNALS):
-        signals[slot.name], units[slot.name] = sig[:, i], slot.unit
-    signals["valve_direction"], units["valve_direction"] = raw.direction.copy(), ""
-    quads = {s.name: float(raw.quadratures[i]) for i, s in enumerate(V.QUADRATURES)}
-    raw.statistics["reversals"] = len(raw.reversal_times)
-    return DriveResult(t, signals, units, quads, pset, run, raw.statistics,
+        signals[slot.name], units[slot.name] = S[:, i], slot.unit
+    signals["valve_direction"], units["valve_direction"] = np.concatenate(directions), ""
+    quads = {s.name: float(Y[-1, V.N_STATES + i]) for i, s in enumerate(V.QUADRATURES)}
+    return DriveResult(t, signals, units, quads, pset, cycle, dict(totals),
                        {s.name: float(y0[i]) for i, s in enumerate(V.STATES)})

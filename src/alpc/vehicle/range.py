@@ -44,10 +44,9 @@ def parse_repeat(text) -> int | str:
 
 
 def drive_scenario(parameters, cycle, repeat=1, **options):
-    """(result, end_reason, cycles_completed): ``repeat`` times, or until empty.
-
-    Until empty: one cycle measures the air it takes, which sets how many repeats can be needed;
-    that many are driven in one integration (plus one), and the drive is cut where it ended."""
+    """(result, end_reason, cycles_completed): ``repeat`` times, or until empty (the cycle is
+    repeated, each repeat continuing the last, until ``end_of_drive`` finds an end; the drive is
+    cut there)."""
     from alpc.vehicle.drive import drive
 
     base = cycle if isinstance(cycle, DriveCycle) else load_cycle(cycle)
@@ -57,24 +56,11 @@ def drive_scenario(parameters, cycle, repeat=1, **options):
         if t_end is not None and reason == "trace_lost":
             return result, "trace_lost", _cycles(t_end, base)
         return result, "cycle_done", float(repeat)
-    first = drive(parameters, base, **options)
-    t_end, reason = end_of_drive(first)
-    if t_end is not None:
-        return first.truncated(t_end), reason, _cycles(t_end, base)
-    from alpc.model.vehicle_derived import initial_tank_mass
-
-    pset = first.parameters
-    per_cycle = first.initial_state["tank_air_mass"] - float(first["tank_air_mass"][-1])
-    usable = initial_tank_mass(pset) - _mass_at(pset, tank_limit_pressure(pset))
-    n = MAX_REPEATS if per_cycle <= 0 else min(MAX_REPEATS, int(math.ceil(usable / per_cycle)) + 1)
-    while True:
-        result = drive(parameters, base, repeat=n, **options)
-        t_end, reason = end_of_drive(result)
-        if t_end is not None:
-            return result.truncated(t_end), reason, _cycles(t_end, base)
-        if n >= MAX_REPEATS:
-            return result, "cycle_done", float(n)
-        n = min(MAX_REPEATS, 2 * n)
+    result = drive(parameters, base, repeat=MAX_REPEATS, stop=lambda r: end_of_drive(r)[0] is not None, **options)
+    t_end, reason = end_of_drive(result)
+    if t_end is None:
+        return result, "cycle_done", float(MAX_REPEATS)
+    return result.truncated(t_end), reason, _cycles(t_end, base)
 
 
 def _mass_at(pset, pressure_abs) -> float:
