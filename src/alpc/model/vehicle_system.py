@@ -20,6 +20,7 @@ from alpc.model import layout as L
 from alpc.model import vehicle_layout as V
 from alpc.model.system import evaluate, switch_function
 from alpc.physics.gas import restriction_mass_flow
+from alpc.physics.real_gas import gas_state
 from alpc.physics.smooth import smoothstep
 from alpc.physics.tank import tank_rates
 
@@ -89,7 +90,7 @@ def evaluate_vehicle(t, y, B, dy, qd):
 
     # --- driver: command -> set pressure (u >= 0) or brake (u < 0), joined smoothly at u = 0
     u, dz, v_ref = driver_command(t, v, y[V.Z], P, cycle)
-    u = u * P[V.K_DRIVE_ON] - (1.0 - P[V.K_DRIVE_ON])  # drive off: regulator shut, ... (coast-down: brake 0)
+    u = u * P[V.K_DRIVE_ON] - (1.0 - P[V.K_DRIVE_ON])  # drive off (a coast-down): regulator shut, no brake
     drive = max(u, 0.0)
     brake = max(-u, 0.0) * P[V.K_DRIVE_ON]
     p_set = (P[V.K_P_SET_MIN] * smoothstep(drive / P[V.K_U_BAND])
@@ -97,7 +98,7 @@ def evaluate_vehicle(t, y, B, dy, qd):
 
     # --- tank and regulator: proportional reducing valve with droop, tank (p_t, T_t) -> line p_s
     p_s = y[L.PS]
-    dm, dT, p_t, heat = tank_rates(m_t, T_t, 0.0, P[V.K_V_T], P[V.K_HA_T], T_a, R, P[L.K_C_V], P[V.K_REAL_GAS])
+    p_t = gas_state(m_t / P[V.K_V_T], T_t, R, P[L.K_C_V], P[V.K_REAL_GAS])[0]
     opening = min(1.0, max(0.0, (p_set + p_atm - p_s) / P[V.K_DP_BAND]))
     S_reg = P[V.K_S_REG_MAX] * smoothstep(opening)
     q_reg = restriction_mass_flow(p_t, T_t, p_s, T_s, S_reg, P[L.K_KAPPA], R, P[L.K_R_LAM])
