@@ -211,3 +211,27 @@ def test_range_run_ends_when_the_trace_is_lost():
     assert r["tank_pressure"][-1] > 25e6
     lower = tolerance_band(r.t, r["reference_speed"])[0]
     assert r["vehicle_speed"][-1] < lower[-1]
+
+
+def test_repeats_continue_states_and_integrals():
+    """Oracle: a cycle driven 3 times, each repeat continuing the last, covers 3 times the distance
+    of one (1 %), and air mass stays conserved across the joins (1e-6)."""
+    c = load_cycle("wltc-class1")
+    short = DriveCycle("wltc1 0-120 s", c.time[:121], c.speed[:121])
+    r = drive("city-car", short, repeat=3)
+    assert r.t[-1] == pytest.approx(3 * short.duration)
+    assert np.all(np.diff(r.t) > 0)
+    assert r["distance"][-1] == pytest.approx(3 * short.distance, rel=0.01)
+    removed = r.initial_state["tank_air_mass"] - r["tank_air_mass"][-1]
+    assert removed == pytest.approx(r.quadratures["regulator_air_mass"], rel=1e-6)
+
+
+def test_cli_drive_user_cycle_csv(tmp_path):
+    """Oracle: a user CSV in mph and minutes drives its own distance (1 %)."""
+    path = tmp_path / "mine.csv"
+    path.write_text("# my commute\ntime [min],speed [mph]\n0,0\n0.25,20\n1.5,20\n1.75,0\n2,0\n")
+    out = tmp_path / "o"
+    assert cli.main(["drive", "--cycle", str(path), "--out", str(out), "--no-plot"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    expected = 20 * 0.44704 * (75 + 15)  # [m]: 75 s at 20 mph plus two 15 s ramps at half speed
+    assert s["distance_km"] * 1e3 == pytest.approx(expected, rel=0.01)
