@@ -48,7 +48,9 @@ def cmd_sweep(args) -> int:
 
     workers, dask_local = _count(args.workers, "--workers"), _count(args.dask_local, "--dask-local")
     duration = None if args.duration is None else time_value(args.duration, "--duration")
-    spec = read_sweep_spec(args.spec, duration=duration)
+    from alpc.vehicle.scenario import parse_drive_table
+
+    spec = read_sweep_spec(args.spec, duration=duration, drive_parser=parse_drive_table)
     how = f"{spec.method}" + (f", {spec.samples} samples, seed {spec.seed}" if spec.method == "lhs" else "")
     names = ", ".join(r.name for r in spec.parameters)
     if args.dry_run:

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence
 
 from alpc.version import __version__
-from alpc.analysis.design_metrics import METRICS, column_name, design_metrics
+from alpc.analysis.design_metrics import METRICS, design_metrics
 from alpc.errors import ParameterError, ScenarioError, SolverError
 from alpc.parameters import SPECS_BY_NAME, ParameterSet, load_parameter_set
 from alpc.parameters.units import format_quantity
@@ -112,7 +112,7 @@ def _describe(design: Mapping[str, Any]) -> str:
 def sweep_fingerprint(base: ParameterSet, designs: Sequence[Design], scenario: Scenario) -> str:
     """Digest of what decides the table: base values, designs, scenario and the metric schema."""
     data = {"base": sorted(base.values.items()), "designs": [[d.design_id, _canonical(d.changes)] for d in designs],
-            "scenario": scenario.to_dict(), "metrics": [m[0] for m in METRICS]}
+            "scenario": scenario.to_dict(), "metrics": [m[0] for m in metrics_of(scenario)]}
     return hashlib.sha256(json.dumps(data, allow_nan=True).encode()).hexdigest()
 
 
@@ -124,11 +124,24 @@ def warm_up() -> None:
         _WARM = True
 
 
+def metrics_of(scenario) -> tuple:
+    """The metric columns of a scenario: the design metrics of the convertor, or the scenario's
+    own (a drive scenario, ``alpc.vehicle.scenario``, brings ``metrics`` and ``evaluate``)."""
+    return getattr(scenario, "metrics", METRICS)
+
+
 def evaluate_design(task: DesignTask) -> dict[str, Any]:
     """Simulate one design and compute its metrics; the per-design function of every path.
     Never raises for a failed run: the error text goes into the outcome."""
     warm_up()
     started = time.perf_counter()
+    if hasattr(task.scenario, "evaluate"):  # a composed model's scenario (the car) runs itself
+        try:
+            values, status, message = task.scenario.evaluate(task.design.parameter_set()), "ok", ""
+        except Exception as exc:  # the run is kept as data, with its error
+            values, status, message = {}, "failed", " ".join(f"{type(exc).__name__}: {exc}".split())
+        return {"metrics": {k: float(v) for k, v in values.items()}, "status": status, "message": message,
+                "wall_s": time.perf_counter() - started}
     try:
         result = simulate(task.design.parameter_set(), task.scenario)
         values = design_metrics(result)
@@ -251,11 +264,15 @@ def _run_dask(pending, scenario, scheduler, dask_local) -> Iterator[tuple[Design
             cluster.close()
 
 
-def _row(design: Design, names, outcome: dict) -> dict[str, Any]:
+def _metric_column(metric: str, unit: str) -> str:
+    return f"{metric} [{unit}]"
+
+
+def _row(design: Design, names, outcome: dict, metrics=METRICS) -> dict[str, Any]:
     pset_values = design.parameters[1]
     row: dict[str, Any] = {"design_id": design.design_id}
     row.update({parameter_column(n): pset_values[n] for n in names})
-    row.update({column_name(m): outcome["metrics"].get(m, math.nan) for m, _, _ in METRICS})
+    row.update({_metric_column(m, u): outcome["metrics"].get(m, math.nan) for m, u, _ in metrics})
     row.update(status=outcome["status"], message=outcome["message"], wall_s=outcome["wall_s"])
     return row
 
@@ -293,8 +310,8 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
     scenario = Scenario() if scenario is None else scenario
     workers = _check_executor(workers, scheduler, dask_local)
     names, prepared = prepare_designs(base, designs)
-    columns = (["design_id"] + [parameter_column(n) for n in names] + [column_name(m) for m, _, _ in METRICS]
-               + list(RESULT_COLUMNS))
+    columns = (["design_id"] + [parameter_column(n) for n in names]
+               + [_metric_column(m, u) for m, u, _ in metrics_of(scenario)] + list(RESULT_COLUMNS))
     started = time.perf_counter()
     store, runs = None, iter(())
     if out_dir is not None:
@@ -320,7 +337,7 @@ def run_designs(base: ParameterSet | str, designs: Sequence[Mapping[str, Any]], 
         with tqdm(total=len(prepared), initial=len(prepared) - len(pending), disable=not progress,
                   file=sys.stderr, unit="design", desc="alpc sweep", dynamic_ncols=True) as bar:
             for design, outcome in runs:
-                row = _row(design, names, outcome)
+                row = _row(design, names, outcome, metrics_of(scenario))
                 if store:
                     store.add(design.position, row)
                 rows[design.position] = row
@@ -350,7 +367,7 @@ def _write_tables(frame, out: Path, base: ParameterSet, scenario: Scenario, name
     failed = frame[frame["status"] != "ok"]
     summary = {"designs": len(frame), "ok": int((frame["status"] == "ok").sum()), "failed": len(failed),
                "swept_parameters": list(names), "base_parameter_set": base.name, "scenario": scenario.to_dict(),
-               "metrics": {name: {"unit": unit, "meaning": meaning} for name, unit, meaning in METRICS},
+               "metrics": {name: {"unit": unit, "meaning": meaning} for name, unit, meaning in metrics_of(scenario)},
                "first_failure": None if failed.empty else {"design_id": failed["design_id"].iloc[0],
                                                            "message": failed["message"].iloc[0]},
                "alpc_version": __version__}

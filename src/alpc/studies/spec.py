@@ -25,7 +25,7 @@ from alpc.simulation import Scenario
 
 METHODS = ("grid", "lhs", "list")
 MAX_DESIGNS = 1_000_000
-_TABLES = ("sweep", "parameters", "scenario")
+_TABLES = ("sweep", "parameters", "scenario", "drive")
 _SWEEP_KEYS = ("method", "base", "samples", "seed")
 _RANGE_KEYS = ("min", "max", "points", "values", "scale")
 _SCENARIO_KEYS = ("duration", "output_step", "rtol", "atol", "max_steps")
@@ -236,9 +236,11 @@ def _load_base(ref, origin: str, folder: Path) -> ParameterSet:
 
 
 def parse_sweep_spec(data: dict, origin: str = "sweep spec", folder: Path | str = ".",
-                     duration: float | None = None) -> SweepSpec:
+                     duration: float | None = None, drive_parser=None) -> SweepSpec:
     """A sweep spec already read from TOML -> :class:`SweepSpec`; ``folder`` resolves a relative
-    base file; ``duration`` [s] overrides ``[scenario] duration``."""
+    base file; ``duration`` [s] overrides ``[scenario] duration``. A ``[drive]`` table makes every
+    design a drive of the car: ``drive_parser(table, origin)`` (``alpc.vehicle.scenario.
+    parse_drive_table``, handed in by the caller, a higher layer) turns it into the scenario."""
     for key in data:
         if key not in _TABLES:
             raise _bad_key(key, _TABLES, f"{origin} (top level)")
@@ -256,7 +258,14 @@ def parse_sweep_spec(data: dict, origin: str = "sweep spec", folder: Path | str 
             if key in sweep:
                 raise ScenarioError(f"{origin} [sweep] {key} is for method = \"lhs\", not {method!r}")
     base = _load_base(sweep.get("base", "paper"), origin, Path(folder))
-    scenario = parse_scenario(data.get("scenario", {}), origin, duration)
+    if "drive" in data:
+        if "scenario" in data or duration is not None:
+            raise ScenarioError(f"{origin}: give either [scenario] (the convertor alone) or [drive] (the car), not both")
+        if drive_parser is None:
+            raise ScenarioError(f"{origin} has a [drive] table; run it with alpc sweep")
+        scenario = drive_parser(data["drive"], origin)
+    else:
+        scenario = parse_scenario(data.get("scenario", {}), origin, duration)
     table = data.get("parameters")
     if not isinstance(table, dict) or not table:
         raise ScenarioError(f"empty grid: {origin} has no [parameters] to sweep")
@@ -277,8 +286,10 @@ def parse_sweep_spec(data: dict, origin: str = "sweep spec", folder: Path | str 
                      designs=tuple(designs), samples=samples, seed=seed)
 
 
-def read_sweep_spec(path, duration: float | None = None) -> SweepSpec:
-    """Read and check a sweep spec file (docs/sweeps.md); ``duration`` [s] overrides its scenario's."""
+def read_sweep_spec(path, duration: float | None = None, drive_parser=None) -> SweepSpec:
+    """Read and check a sweep spec file (docs/sweeps.md); ``duration`` [s] overrides its scenario's;
+    ``drive_parser`` as in :func:`parse_sweep_spec`."""
     path = Path(path)
     data = read_config(path, f"sweep spec {path}", ScenarioError)
-    return parse_sweep_spec(data, origin=str(path), folder=path.parent, duration=duration)
+    return parse_sweep_spec(data, origin=str(path), folder=path.parent, duration=duration,
+                            drive_parser=drive_parser)
