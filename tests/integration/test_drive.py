@@ -14,7 +14,7 @@ from alpc.vehicle.cycles import DriveCycle, load_cycle
 from alpc.vehicle.drive import drive
 from alpc.vehicle.energy import CHAIN, energy_accounts
 from alpc.vehicle.summary import drive_summary
-from alpc.vehicle.trace import tolerance_band
+from alpc.vehicle.trace import time_outside_band, tolerance_band
 
 KMH = 1 / 3.6
 
@@ -26,16 +26,17 @@ def wltc1():
 
 
 def test_default_car_follows_wltc_class1_within_the_band(wltc1):
-    """Oracle: the issue: within +-3.2 km/h / +-1 s of the cycle, nowhere more than 2 s outside
-    the band; and the distance equals the cycle's to 1 % (J2951 DR)."""
+    """Oracle: the issue: within +-3.2 km/h / +-1 s of the cycle (less than 0.5 s outside the band
+    in 1022 s, nowhere more than 2 s); and the distance equals the cycle's to 1 % (J2951 DR)."""
     r = wltc1
     lower, upper = tolerance_band(r.t, r["reference_speed"])
-    outside = (r["vehicle_speed"] < lower) | (r["vehicle_speed"] > upper)
+    outside = ((lower > 0) & (r["vehicle_speed"] < lower)) | (r["vehicle_speed"] > upper)
     longest, run = 0, 0
     for o in outside:
         run = run + 1 if o else 0
         longest = max(longest, run)
     assert longest * 0.1 <= 2.0
+    assert time_outside_band(r.t, r["vehicle_speed"], r["reference_speed"]) < 0.5
     assert r["distance"][-1] == pytest.approx(r.cycle.distance, rel=0.01)
 
 

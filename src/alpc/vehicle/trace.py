@@ -24,6 +24,12 @@ def tolerance_band(t, v_ref, window: float = BAND_WINDOW, margin: float = BAND_M
     return np.maximum(lower, 0.0), upper
 
 
+def _below(v, lower):
+    """Below a lower band that is above zero (a car at rest, or a hair below it, is never below
+    a band that has fallen to zero)."""
+    return (lower > 0.0) & (v < lower)
+
+
 def _durations(t):
     dt = np.diff(t, append=t[-1])  # each sample stands for the interval that follows it
     return dt
@@ -32,7 +38,7 @@ def _durations(t):
 def time_outside_band(t, v, v_ref) -> float:
     """[s] total time with v below the lower or above the upper band."""
     lower, upper = tolerance_band(t, v_ref)
-    outside = (v < lower) | (v > upper)
+    outside = _below(v, lower) | (v > upper)
     return float(np.sum(_durations(np.asarray(t, float))[outside]))
 
 
@@ -41,7 +47,7 @@ def trace_lost_time(t, v, v_ref, hold: float = LOST_AFTER):
     seconds without a break, or None if that never happens."""
     t = np.asarray(t, float)
     lower, _ = tolerance_band(t, v_ref)
-    below = v < lower
+    below = _below(v, lower)
     start = None
     for k in range(len(t)):
         if below[k]:
