@@ -2,6 +2,8 @@
 import runpy
 from pathlib import Path
 
+import pytest
+
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
@@ -14,3 +16,12 @@ def test_simulate_paper_example(tmp_path):
     assert t1100 >= t900 * 0.995
     assert c1100 > c900
     assert (tmp_path / "overview_1100mm.png").stat().st_size > 10_000
+
+
+def test_drive_city_car_example():
+    """Oracle: CoolProp's real gas is less dense than the ideal gas at 30 MPa (the ideal tank holds
+    5-15 % more air), while the wheel work per km is set by the car, not the gas model (2 %)."""
+    module = runpy.run_path(str(EXAMPLES / "drive_city_car.py"))
+    (_, ideal), (_, real) = module["main"](120.0)
+    assert 1.05 < ideal["tank_initial_air_kg"] / real["tank_initial_air_kg"] < 1.15
+    assert ideal["wheel_Wh_per_km"] == pytest.approx(real["wheel_Wh_per_km"], rel=0.02)
