@@ -19,3 +19,12 @@ def test_simulate_paper_example(tmp_path):
     assert 0.0 < (n1100 - n900) / n900 < 0.02
     assert c1100 / c900 == pytest.approx(1100.0 / 900.0, rel=0.03)
     assert (tmp_path / "overview_1100mm.png").stat().st_size > 10_000
+
+
+def test_drive_city_car_example():
+    """Oracle: CoolProp's real gas is less dense than the ideal gas at 30 MPa (the ideal tank holds
+    5-15 % more air), while the wheel work per km is set by the car, not the gas model (2 %)."""
+    module = runpy.run_path(str(EXAMPLES / "drive_city_car.py"))
+    (_, ideal), (_, real) = module["main"](120.0)
+    assert 1.05 < ideal["tank_initial_air_kg"] / real["tank_initial_air_kg"] < 1.15
+    assert ideal["wheel_Wh_per_km"] == pytest.approx(real["wheel_Wh_per_km"], rel=0.02)

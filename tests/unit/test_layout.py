@@ -113,3 +113,24 @@ def test_a_slot_refuses_a_missing_or_misplaced_reference():
         L.Slot("p_x", "Pa", 1e5, "a pressure")
     with pytest.raises(ValueError, match=r"x \[m\] is not a pressure and takes no reference"):
         L.Slot("x", "m", 1.0, "a length", L.GAUGE)
+
+
+def test_vehicle_layout_constants_equal_the_declared_order():
+    """Oracle: the car's declarations (CAR_PARAMETERS, CAR_QUADRATURES, CAR_SIGNALS) placed after
+    the convertor's. Every car index constant is a literal assignment in vehicle_layout.py, equals
+    its position in the composed arrays, and no globals() trick makes names a reader cannot grep."""
+    from alpc.model import vehicle_layout as V
+
+    source = Path(V.__file__).read_text()
+    expected = {**{f"K_{n.upper()}": L.N_PARAMS + i for i, n in enumerate(V.CAR_PARAMETERS)},
+                **{f"Q_{q.name.upper()}": L.N_QUAD + i for i, q in enumerate(V.CAR_QUADRATURES)},
+                **{f"O_{o.name.upper()}": L.N_SIGNALS + i for i, o in enumerate(V.CAR_SIGNALS)}}
+    assigned = {}
+    for node in ast.parse(source).body:
+        if (isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name)
+                and isinstance(node.value, ast.Constant) and type(node.value.value) is int
+                and node.targets[0].id[:2] in ("K_", "Q_", "O_")):
+            assigned[node.targets[0].id] = node.value.value
+    assert assigned == expected
+    assert "globals()" not in source
+    assert not set(expected) & set(vars(L)), "car constants must not shadow the convertor's"

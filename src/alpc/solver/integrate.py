@@ -47,7 +47,8 @@ class SolverOutput:
     """Raw integration output: states at the output times and the valve history."""
 
     t: np.ndarray                     # [s] output times
-    y: np.ndarray                     # states, shape (len(t), N_STATES), SI
+    y: np.ndarray                     # states, shape (len(t), N_STATES), SI (then the quadratures
+                                      # if the system stores them)
     direction: np.ndarray             # valve direction in force at each output time (+1/-1)
     previous_direction: np.ndarray    # direction before the last reversal (for the transition)
     switch_time: np.ndarray           # time of the last reversal at each output time [s]
@@ -66,11 +67,38 @@ def _modes_text(P) -> str:
     return f"valve direction {int(d):+d} ({path}{pending})"
 
 
+@dataclass(frozen=True)
+class CompiledSystem:
+    """What ``integrate`` needs to know of a compiled model: its state and quadrature slots (for
+    the sizes and tolerances) and the module holding its ``rhs`` and ``root`` C callbacks. The
+    valve's mode slots stay the first ``layout.N_PARAMS`` entries of the buffer."""
+
+    states: tuple
+    quadratures: tuple
+    callbacks: str  # module name, imported lazily (it compiles and needs SUNDIALS)
+    store_quadratures: bool = False  # also keep the running integrals at every output time
+    max_step: float = 0.0  # [s] largest step (0: unlimited); a model driven by an input that can
+    # start from rest (a drive cycle) needs one, or BDF steps over the input's first pulse
+
+    @property
+    def n_states(self) -> int:
+        return len(self.states)
+
+    @property
+    def n_stored(self) -> int:
+        return self.n_states + (len(self.quadratures) if self.store_quadratures else 0)
+
+
+CONVERTOR = CompiledSystem(L.STATES, L.QUADRATURES, "alpc.solver.callbacks")
+
+
 class _Cvode:
     """One CVODE instance over a given buffer; frees its C memory on close."""
 
-    def __init__(self, y0, buffer, rtol, atol, max_steps, first_step, t0=0.0):
-        from alpc.solver import callbacks as _callbacks
+    def __init__(self, y0, buffer, rtol, atol, max_steps, first_step, t0=0.0, system=CONVERTOR):
+        import importlib
+
+        _callbacks = importlib.import_module(system.callbacks)
         from alpc.solver import sundials as _sundials
 
         self.libs = libs = _sundials.libraries()
@@ -82,14 +110,14 @@ class _Cvode:
         libs["core"].SUNContext_ClearErrHandlers(self.ctx)  # our own messages replace its stderr output
         self._route_messages()
         self.buffer = buffer
-        n = _callbacks.N_INTEGRATED
+        n = system.n_states + len(system.quadratures)
         self.y = self.nv.N_VNew_Serial(n, self.ctx)
         self.atol = self.nv.N_VNew_Serial(n, self.ctx)
         full = np.ctypeslib.as_array(self.nv.N_VGetArrayPointer(self.y), (n,))
-        self.y_view, self.q_view = full[:L.N_STATES], full[L.N_STATES:]
+        self.y_view, self.q_view = full[:system.n_states], full[system.n_states:]
         np.ctypeslib.as_array(self.nv.N_VGetArrayPointer(self.atol), (n,))[:] = atol
-        self.y_view[:] = y0
-        self.q_view[:] = 0.0
+        self.y_view[:] = y0[:system.n_states]
+        self.q_view[:] = y0[system.n_states:] if len(y0) == n else 0.0  # a continued run brings its integrals
         self.mem = ctypes.c_void_p(self.cv.CVodeCreate(CV_BDF, self.ctx))
         self.A = libs["sunmatrixdense"].SUNDenseMatrix(n, n, self.ctx)
         self.LS = libs["sunlinsoldense"].SUNLinSol_Dense(self.y, self.A, self.ctx)
@@ -103,6 +131,7 @@ class _Cvode:
             ("CVodeSetUserData", cv.CVodeSetUserData(mem, buffer.ctypes.data)),
             ("CVodeSetMaxNumSteps", cv.CVodeSetMaxNumSteps(mem, max_steps)),
             ("CVodeSetInitStep", cv.CVodeSetInitStep(mem, first_step)),
+            ("CVodeSetMaxStep", cv.CVodeSetMaxStep(mem, system.max_step)),
             ("CVodeRootInit", cv.CVodeRootInit(mem, 1, _callbacks.root.address)),
             ("CVodeSetRootDirection", cv.CVodeSetRootDirection(mem, direction)),
         ]
@@ -208,26 +237,29 @@ class Integrator:
     """
 
     def __init__(self, packed_parameters: np.ndarray, y0: np.ndarray, t0: float = 0.0, rtol: float = 1e-6,
-                 atol_scale: float = 1e-6, max_steps: int = 200_000, first_step: float = 1e-7):
+                 atol_scale: float = 1e-6, max_steps: int = 200_000, first_step: float = 1e-7,
+                 system: CompiledSystem = CONVERTOR, buffer: np.ndarray | None = None):
         from alpc.solver.callbacks import N_BUFFER
 
-        self.buffer = np.zeros(N_BUFFER)
-        self.buffer[:L.N_PARAMS] = packed_parameters
+        if buffer is None:
+            buffer = np.zeros(N_BUFFER)
+            buffer[:L.N_PARAMS] = packed_parameters
+        self.buffer, self.system = buffer, system
         self.P = self.buffer[:L.N_PARAMS]
-        atol = np.array([atol_scale * s.scale for s in L.STATES + L.QUADRATURES])
+        atol = np.array([atol_scale * s.scale for s in system.states + system.quadratures])
         y0 = np.asarray(y0, float)
-        problem = _input_problem(y0, rtol, atol)
+        problem = _input_problem(y0, rtol, atol, system)
         if problem:
             raise SolverError(f"solver cannot start at t = {t0:g} s with {_modes_text(self.P)}: {problem}")
         self.started = _time.perf_counter()
-        self.solver = _Cvode(y0, self.buffer, rtol, atol, max_steps, first_step, t0)
+        self.solver = _Cvode(y0, self.buffer, rtol, atol, max_steps, first_step, t0, system)
         self.t = float(t0)
         self.trigger_times: list = []
         self.reversal_times: list = []
         self.reversal_quadratures: list = []
         self.on_progress = None  # on_progress(t [s]) at each return of the compiled loop
         self._t_return = np.zeros(1)
-        self._one = (np.empty(1), np.empty((1, L.N_STATES)), np.empty(1), np.empty(1), np.empty(1))
+        self._one = (np.empty(1), np.empty((1, system.n_stored)), np.empty(1), np.empty(1), np.empty(1))
 
     @property
     def y(self) -> np.ndarray:
@@ -259,7 +291,10 @@ class Integrator:
                 P[L.K_MODE_PENDING] = 1.0
                 if P[L.K_T_D] <= 0.0:
                     self._reverse(t_now)
-                else:
+                elif solver.cv.CVodeSetStopTime(solver.mem, t_now + P[L.K_T_D]) != CV_SUCCESS:
+                    # CVODE refuses a stop time behind its internal time (a step longer than the
+                    # dead time, as when a car creeps): restart at the trigger, then it is ahead
+                    solver.restart(t_now)
                     solver.cv.CVodeSetStopTime(solver.mem, t_now + P[L.K_T_D])
             elif flag == CV_TSTOP_RETURN:  # stop time reached: the valve reverses now
                 self._reverse(t_now)
@@ -325,7 +360,8 @@ class Integrator:
 
 def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, rtol: float = 1e-6,
               atol_scale: float = 1e-6, max_steps: int = 200_000, first_step: float = 1e-7,
-              changes=(), on_progress=None, chunk: int | None = None, on_chunk=None) -> SolverOutput:
+              changes=(), on_progress=None, chunk: int | None = None, on_chunk=None,
+              system: CompiledSystem = CONVERTOR, buffer: np.ndarray | None = None) -> SolverOutput:
     """Integrate from t_out[0] = 0 to t_out[-1], returning the states at every t_out.
 
     ``atol_scale`` times each state's scale (layout.STATES) is its absolute tolerance, so one
@@ -341,18 +377,25 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     are reused, so memory does not grow with the duration; the returned output then holds the
     last block only. The samples are the same as without blocks (CVODE steps the same way), and
     the reported wall time leaves out the time spent in ``on_chunk``.
+
+    ``system`` and ``buffer`` serve a composed model (the car, ``model.vehicle_layout``): its
+    slots and callbacks, and its whole user-data buffer (parameters first, then its own data);
+    by default the convertor with a buffer made from ``packed_parameters``. A ``y0`` holding the
+    quadratures too (states then quadratures) continues a previous run's integrals; the valve
+    mode it continues from is the buffer's mode slots.
     """
-    integrator = Integrator(packed_parameters, y0, float(t_out[0]), rtol, atol_scale, max_steps, first_step)
+    integrator = Integrator(packed_parameters, y0, float(t_out[0]), rtol, atol_scale, max_steps, first_step,
+                            system, buffer)
     integrator.on_progress = on_progress
     P = integrator.P
     n_total = len(t_out)
     chunked = chunk is not None and on_chunk is not None
     n_buf = max(2, min(int(chunk), n_total)) if chunked else n_total
-    Y = np.empty((n_buf, L.N_STATES))
+    Y = np.zeros((n_buf, system.n_stored))
     direction = np.empty(n_buf)
     previous = np.empty(n_buf)
     switched = np.empty(n_buf)
-    Y[0] = y0
+    Y[0, :min(len(y0), system.n_stored)] = np.asarray(y0)[:system.n_stored]
     direction[0], previous[0], switched[0] = P[L.K_MODE_DIRECTION], P[L.K_MODE_PREVIOUS], P[L.K_MODE_SWITCH_TIME]
     out = SolverOutput(t_out, Y, direction, previous, switched)
     pending = [(t_change, packed, states, int(np.searchsorted(t_out, t_change, side="right")))
@@ -398,11 +441,13 @@ def integrate(packed_parameters: np.ndarray, y0: np.ndarray, t_out: np.ndarray, 
     return out
 
 
-def _input_problem(y0, rtol, atol) -> str:
+def _input_problem(y0, rtol, atol, system=CONVERTOR) -> str:
     """What is wrong with the initial state or the tolerances, with advice ('' if nothing)."""
-    if y0.shape != (L.N_STATES,):
-        return f"the initial state has shape {y0.shape}, not ({L.N_STATES},); build it with model.derived.initial_state"
-    bad = [s.name for s, value in zip(L.STATES, y0) if not np.isfinite(value)]
+    sizes = (system.n_states, system.n_states + len(system.quadratures))  # states, or states + integrals
+    if y0.shape not in [(n,) for n in sizes]:
+        return (f"the initial state has shape {y0.shape}, not ({sizes[0]},) or ({sizes[1]},); build it with "
+                f"model.derived.initial_state")
+    bad = [s.name for s, value in zip(system.states + system.quadratures, y0) if not np.isfinite(value)]
     if bad:
         return f"the initial state is not finite in {', '.join(bad)}; {ADVICE}"
     if not (np.isfinite(rtol) and np.all(np.isfinite(atol))):
