@@ -48,6 +48,7 @@ COMMANDS = {
     "sweep": (["sweep", "examples/sweep_lhs.toml", "--workers", "1", "--no-progress"], "alpc.studies.runner.run_designs"),
     "validate": (["validate", "--data", "{data}"], "alpc.measured.validation.validate"),
     "calibrate": (["calibrate", "--data", "{data}", "--free", "load.damping"], "alpc.measured.calibration.calibrate"),
+    "drive": (["drive", "--params", "city-car", "--cycle", "constant:20km/h:20s"], "alpc.vehicle.range.drive_scenario"),
 }
 
 

@@ -1,6 +1,8 @@
 """``alpc drive`` (the car on a drive cycle) and ``alpc cycles list|show``."""
 from __future__ import annotations
 
+from alpc.cli.options import add_force_option
+
 
 TIMESERIES = (  # (signal, unit shown, factor from SI, offset) of timeseries.csv
     ("distance", "km", 1e-3, 0.0), ("vehicle_speed", "km/h", 3.6, 0.0), ("reference_speed", "km/h", 3.6, 0.0),
@@ -24,7 +26,8 @@ def register(sub) -> None:
     drv.add_argument("--repeat", default="1", help="N times, or until-empty (range run; default 1)")
     drv.add_argument("--output-step", default="0.1s", help="time between stored samples (default 0.1s)")
     drv.add_argument("--rtol", default="1e-5", help="relative tolerance (default 1e-5)")
-    drv.add_argument("--out", default="alpc-drive", help="output folder (default alpc-drive)")
+    drv.add_argument("--out", default="alpc-drive", help="output folder (default alpc-drive); a used one needs --force")
+    add_force_option(drv)
     drv.add_argument("--no-plot", action="store_true", help="skip the figures and the report")
     drv.add_argument("--report", action="store_true", help="write report.md/.html also without until-empty")
     drv.set_defaults(func=_cmd_drive)
@@ -78,11 +81,12 @@ def _cmd_drive(args) -> int:
     import pandas as pd
 
     from alpc.cli.options import load_parameters, number, time_value
-    from alpc.io.outputs import staged_output, write_json, write_table_csv
+    from alpc.io.outputs import check_output_folder, staged_output, write_json, write_table_csv
     from alpc.vehicle.cycles import load_cycle
     from alpc.vehicle.range import drive_scenario, parse_repeat
     from alpc.vehicle.summary import drive_summary
 
+    check_output_folder(args.out, force=args.force)  # before the drive, not after it
     pset = load_parameters(args)
     cycle = load_cycle(args.cycle)
     repeat = parse_repeat(args.repeat)
@@ -95,7 +99,7 @@ def _cmd_drive(args) -> int:
     summary = drive_summary(result, reason, cycles, range_run=repeat == "until-empty")
     frame = pd.DataFrame({"time [s]": result.t, **{f"{name} [{unit}]": result[name] * factor + offset
                                                     for name, unit, factor, offset in TIMESERIES}})
-    with staged_output(args.out) as stage:
+    with staged_output(args.out, force=args.force) as stage:
         write_table_csv(frame, stage / "timeseries.csv")
         write_json(stage / "summary.json", summary)
         (stage / "parameters.toml").write_text(pset.to_toml(), encoding="utf-8")
