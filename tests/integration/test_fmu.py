@@ -199,10 +199,14 @@ def test_fmu_without_alpc_says_what_to_install(fmu_path, tmp_path):
     import sys
 
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    # FMPy and pythonfmu are imported first: in a non-editable install they share site-packages
+    # with alpc, which is then dropped from the path so that only alpc is missing
     code = ("import importlib.util, os, sys\n"
+            "import fmpy, fmpy.fmi2, fmpy.simulation, fmpy.model_description, pythonfmu, pythonfmu.fmi2slave\n"
+            "from fmpy import simulate_fmu, read_model_description\n"
+            f"read_model_description({fmu_path!r})\n"
             "sys.path[:] = [p for p in sys.path if not os.path.isdir(os.path.join(p or '.', 'alpc'))]\n"
             "assert importlib.util.find_spec('alpc') is None, 'alpc importable: the test needs it absent'\n"
-            "from fmpy import simulate_fmu\n"
             f"simulate_fmu({fmu_path!r}, stop_time=0.01, step_size=1e-3)\n")
     run = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
                          timeout=120)
