@@ -227,7 +227,7 @@ class ParameterSet:
                 lines += ["", f"[{head}]"]
                 section = head
             value = self.values[spec.name]
-            text = format_quantity(value, spec)
+            text = format_quantity(value, spec, exact=True)  # read back bit for bit
             rendered = ("true" if value else "false") if spec.kind == "bool" else _toml_value(
                 float(text) if spec.kind == "float" and not spec.display_unit else text)
             lines.append(f"{key} = {rendered}")
@@ -238,7 +238,7 @@ class ParameterSet:
 
     def to_dict(self) -> dict[str, Any]:
         """Values as display-unit text, for JSON summaries."""
-        return {spec.name: format_quantity(self.values[spec.name], spec) for spec in SPECS}
+        return {spec.name: format_quantity(self.values[spec.name], spec, exact=True) for spec in SPECS}
 
 
 def _toml_value(value) -> str:

@@ -151,14 +151,33 @@ def from_si(value: float, spec) -> float:
     return convert(value)
 
 
-def format_quantity(value: float, spec) -> str:
-    """``"900 mm"``-style text that :func:`to_si` reads back to the same value."""
+def format_quantity(value: float, spec, exact: bool = False) -> str:
+    """``"900 mm"``-style text of ``value`` [SI] in the display unit, 10 significant digits.
+
+    ``exact=True`` (files that are read back: ``parameters.toml``, ``summary.json``) returns text
+    that :func:`to_si` reads back to the very same float: the 10-digit text if it does, else the
+    shortest round-trip text of the display value, else the SI value itself (``0.0025 m``),
+    whose conversion factor is one and so cannot lose a bit."""
     if spec.kind == "bool":
         return "true" if value else "false"
     if isinstance(value, str):
         return value
     shown = from_si(value, spec)
-    return f"{shown:.10g} {spec.display_unit}".strip() if spec.display_unit else f"{shown:.10g}"
+    unit = f" {spec.display_unit}" if spec.display_unit else ""
+    text = f"{shown:.10g}{unit}"
+    if not exact or not math.isfinite(value):
+        return text
+    for candidate in (text, f"{shown!r}{unit}"):
+        if _reads_back(candidate, value, spec):
+            return candidate
+    return f"{value!r} ({spec.si_unit})/rev" if spec.needs_angle else f"{value!r} {spec.si_unit}".strip()
+
+
+def _reads_back(text: str, value: float, spec) -> bool:
+    try:
+        return to_si(text, spec, "") == value
+    except ParameterError:
+        return False
 
 
 def to_seconds(value, label: str, error=ParameterError) -> float:
