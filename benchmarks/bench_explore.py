@@ -22,7 +22,8 @@ sys.path.insert(0, str(ROOT / "tests" / "browser"))
 from browser_helpers import CHROMIUM_ARGS, Explorer, chromium_path, wait_for_run  # noqa: E402
 
 # Installed in the page: remember the last pointerdown, and on request resolve when a run newer than
-# `after` is on screen (status idle) plus two animation frames, with the elapsed time.
+# `after` is on screen (status idle; polled from Python every 20 ms, so a reading can be up to
+# one poll late), with the elapsed time since the click.
 WATCH = """
 window.alpcDown = 0;
 document.addEventListener('pointerdown', () => { window.alpcDown = performance.now(); }, true);
@@ -34,17 +35,10 @@ window.alpcFind = (root, css) => {
   }
   return null;
 };
-window.alpcWait = (after) => new Promise((resolve) => {
-  const poll = () => {
-    const s = window.alpcFind(document, '.alpc-status');
-    if (s && +s.dataset.run > after && s.dataset.state === 'idle') {
-      requestAnimationFrame(() => requestAnimationFrame(() => resolve({
-        elapsed_ms: performance.now() - window.alpcDown, run: +s.dataset.run,
-        simulation_s: +s.dataset.simSeconds})));
-    } else requestAnimationFrame(poll);
-  };
-  poll();
-});
+window.alpcDone = () => {  // the time since the click, read once the new run is on screen
+  const s = window.alpcFind(document, '.alpc-status');
+  return {elapsed_ms: performance.now() - window.alpcDown, simulation_s: +s.dataset.simSeconds};
+};
 """
 
 
@@ -71,13 +65,19 @@ def main():
                 page.goto(server.url)
                 runs, _ = wait_for_run(page, after=0, timeout=60)
                 page.evaluate(WATCH)
-                track = page.locator(".alpc-p-converter-area_ratio .noUi-base").bounding_box()
                 positions = (0.55, 0.65)
                 for i in range(args.repeat + 1):  # the first change warms up; not counted
-                    x = track["x"] + positions[i % 2] * track["width"]
-                    page.mouse.click(x, track["y"] + track["height"] / 2)
-                    measured = page.evaluate(f"window.alpcWait({runs})")
-                    runs = measured["run"]
+                    for attempt in range(3):  # a click lost to a re-render is repeated, never counted
+                        track = page.locator(".alpc-p-converter-area_ratio .noUi-base").bounding_box()
+                        x = track["x"] + positions[i % 2] * track["width"]
+                        page.mouse.click(x, track["y"] + track["height"] / 2)
+                        try:
+                            runs, _ = wait_for_run(page, after=runs, timeout=10)  # polled every 20 ms
+                            break
+                        except AssertionError:
+                            if attempt == 2:
+                                raise
+                    measured = page.evaluate("window.alpcDone()")
                     if i:
                         totals.append(measured["elapsed_ms"] / 1e3)
                         simulations.append(measured["simulation_s"])
