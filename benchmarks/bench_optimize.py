@@ -37,7 +37,7 @@ def compare(points=5, population=20, generations=4, duration=15.0, workers=None)
     from alpc.studies.spec import grid_designs, lhs_designs, parse_range
 
     spec = parse_optimize_spec({"optimize": {"population": population, "generations": generations, "seed": 1},
-                                "scenario": {"duration": duration}, "parameters": PARAMETERS,
+                                "scenario": {"duration": f"{duration} s"}, "parameters": PARAMETERS,
                                 "objectives": OBJECTIVES}, origin="bench_optimize")
     warm_up()
     grid_ranges = [parse_range(spec.base, n, {**e, "points": points}, "bench", "grid") for n, e in PARAMETERS.items()]

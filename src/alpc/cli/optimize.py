@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import sys
 
-from alpc.cli.options import time_value
+from alpc.cli.options import add_runner_options, count, time_value
 
 
 def register(subparsers) -> None:
@@ -17,9 +17,7 @@ def register(subparsers) -> None:
                                           "built-in 'paper' problem; writes evaluations, the Pareto front, "
                                           "convergence, chosen.toml and a report into --out.")
     p.add_argument("spec", help="optimisation spec (TOML) or 'paper'")
-    p.add_argument("--workers", metavar="N", help="local worker processes (default: all cores; 1: in this process)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler")
-    p.add_argument("--dask-local", metavar="N", help="start a local Dask cluster of N worker processes")
+    add_runner_options(p)
     p.add_argument("--out", default="alpc-optimize", help="output folder (default alpc-optimize)")
     p.add_argument("--resume", action="store_true", help="continue the interrupted optimisation stored in --out")
     p.add_argument("--duration", help="simulated time per design, overriding the spec")
@@ -31,13 +29,12 @@ def register(subparsers) -> None:
 
 
 def cmd_optimize(args) -> int:
-    from alpc.cli.sweep import _count
     from alpc.errors import ParameterError, ScenarioError
     from alpc.studies.optimize_spec import paper_spec, read_optimize_spec
     from alpc.studies.runner import check_executor
 
-    workers, dask_local = _count(args.workers, "--workers"), _count(args.dask_local, "--dask-local")
-    population, generations = _count(args.population, "--population"), _count(args.generations, "--generations")
+    workers, dask_local = count(args.workers, "--workers"), count(args.dask_local, "--dask-local")
+    population, generations = count(args.population, "--population"), count(args.generations, "--generations")
     duration = None if args.duration is None else time_value(args.duration, "--duration")
     paper = args.spec == "paper"
     if paper:

@@ -57,3 +57,25 @@ def add_force_option(parser, resumable: bool = False) -> None:
     extra = "; --resume continues it instead" if resumable else ""
     parser.add_argument("--force", action="store_true",
                         help=f"replace the content of a used --out folder (default: refuse it{extra})")
+
+
+def add_runner_options(parser) -> None:
+    """Where the designs run (the sweep runner): ``--workers``, ``--scheduler``, ``--dask-local``."""
+    parser.add_argument("--workers", metavar="N", help="local worker processes (default: all cores; 1: in this process)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler")
+    parser.add_argument("--dask-local", metavar="N", help="start a local Dask cluster of N worker processes")
+
+
+def count(text, option: str) -> int | None:
+    """A whole number >= 1 given to ``option``, or None when the option is absent."""
+    from alpc.errors import ScenarioError
+
+    if text is None:
+        return None
+    try:
+        value = int(text)
+    except ValueError:
+        raise ScenarioError(f"{option} {text!r} must be a whole number") from None
+    if value < 1:
+        raise ScenarioError(f"{option} {text!r} must be >= 1")
+    return value

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import sys
 
-from alpc.cli.options import time_value
+from alpc.cli.options import add_runner_options, count, time_value
 
 
 def register(subparsers) -> None:
@@ -17,9 +17,7 @@ def register(subparsers) -> None:
                                           "problem; writes indices, the sample table, a convergence check and a "
                                           "report into --out.")
     p.add_argument("spec", help="sensitivity spec (TOML) or 'paper'")
-    p.add_argument("--workers", metavar="N", help="local worker processes (default: all cores; 1: in this process)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler")
-    p.add_argument("--dask-local", metavar="N", help="start a local Dask cluster of N worker processes")
+    add_runner_options(p)
     p.add_argument("--out", default="alpc-sensitivity", help="output folder (default alpc-sensitivity)")
     p.add_argument("--resume", action="store_true", help="continue the interrupted sample stored in --out")
     p.add_argument("--duration", help="simulated time per design, overriding the spec")
@@ -30,13 +28,12 @@ def register(subparsers) -> None:
 
 
 def cmd_sensitivity(args) -> int:
-    from alpc.cli.sweep import _count
     from alpc.errors import ParameterError, ScenarioError
     from alpc.studies.runner import check_executor
     from alpc.studies.sensitivity import model_sample_size, paper_spec, read_sensitivity_spec
 
-    workers, dask_local = _count(args.workers, "--workers"), _count(args.dask_local, "--dask-local")
-    samples = _count(args.samples, "--samples")
+    workers, dask_local = count(args.workers, "--workers"), count(args.dask_local, "--dask-local")
+    samples = count(args.samples, "--samples")
     duration = None if args.duration is None else time_value(args.duration, "--duration")
     paper = args.spec == "paper"
     spec = paper_spec(duration, samples) if paper else read_sensitivity_spec(args.spec, duration, samples)

@@ -5,7 +5,7 @@ Bad input (spec, options) is rejected before any run with one line and exit code
 """
 from __future__ import annotations
 
-from alpc.cli.options import add_force_option, time_value
+from alpc.cli.options import add_force_option, add_runner_options, count, time_value
 
 import shutil
 import sys
@@ -19,9 +19,7 @@ def register(subparsers) -> None:
                               description="Run every design of a sweep spec (docs/sweeps.md) and write one "
                                           "tidy table: sweep.csv and sweep.parquet in --out.")
     p.add_argument("spec", help="sweep spec (TOML): [sweep] method, base, samples, seed; [parameters] ranges")
-    p.add_argument("--workers", metavar="N", help="local worker processes (default: all cores; 1: in this process)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask scheduler")
-    p.add_argument("--dask-local", metavar="N", help="start a local Dask cluster of N worker processes")
+    add_runner_options(p)
     p.add_argument("--out", default="alpc-sweep", help="output folder with the store and tables (default alpc-sweep)")
     p.add_argument("--resume", action="store_true", help="continue the interrupted sweep stored in --out")
     add_force_option(p, resumable=True)
@@ -33,23 +31,11 @@ def register(subparsers) -> None:
     p.set_defaults(func=cmd_sweep)
 
 
-def _count(text, option: str) -> int | None:
-    if text is None:
-        return None
-    try:
-        value = int(text)
-    except ValueError:
-        raise ScenarioError(f"{option} {text!r} must be a whole number") from None
-    if value < 1:
-        raise ScenarioError(f"{option} {text!r} must be >= 1")
-    return value
-
-
 def cmd_sweep(args) -> int:
     from alpc.studies.runner import prepare_designs, run_designs
     from alpc.studies.spec import read_sweep_spec
 
-    workers, dask_local = _count(args.workers, "--workers"), _count(args.dask_local, "--dask-local")
+    workers, dask_local = count(args.workers, "--workers"), count(args.dask_local, "--dask-local")
     duration = None if args.duration is None else time_value(args.duration, "--duration")
     from alpc.vehicle.scenario import parse_drive_table
 
