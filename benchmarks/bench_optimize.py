@@ -1,6 +1,6 @@
 """Optimiser cost and quality against a dense grid of the same space, on the model.
 
-    python benchmarks/bench_optimize.py [--points 5] [--population 20] [--generations 4] [--duration 15]
+    python benchmarks/bench_optimize.py [--points 5] [--population 20] [--generations 5] [--duration 15]
 
 Problem: converter.area_ratio 4-14, hydraulics.orifice_diameter 2-4.5 mm, supply.pressure
 0.4-0.8 MPa; maximise torque_mean and efficiency_load_over_air_exergy; ``--duration`` s per design.
@@ -30,7 +30,7 @@ OBJECTIVES = {"torque_mean": "max", "efficiency_load_over_air_exergy": "max"}
 
 def compare(points=5, population=20, generations=4, duration=15.0, workers=None) -> dict:
     from alpc.analysis.design_metrics import column_name
-    from alpc.studies.optimize import (ModelEvaluator, Problem, hypervolume, non_dominated, objective_matrix,
+    from alpc.studies.optimize import (ModelEvaluator, Problem, hypervolume, shared_cluster, non_dominated, objective_matrix,
                                        optimise)
     from alpc.studies.optimize_spec import parse_optimize_spec
     from alpc.studies.runner import run_designs, warm_up
@@ -53,9 +53,10 @@ def compare(points=5, population=20, generations=4, duration=15.0, workers=None)
     grid = run_designs(spec.base, grid_designs(grid_ranges), spec.scenario, workers=workers, progress=False)
     grid_seconds = time.perf_counter() - started
     with tempfile.TemporaryDirectory() as out:
-        evaluator = ModelEvaluator(spec, out, workers=workers, progress=False)
-        started = time.perf_counter()
-        outcome = optimise(Problem.from_spec(spec), evaluator, metric_column=column_name)
+        started = time.perf_counter()  # the pool's start counts, as in the plain sweep below
+        with shared_cluster(None, None, workers):  # as alpc optimize runs: one pool for every generation
+            evaluator = ModelEvaluator(spec, out, workers=workers, progress=False)
+            outcome = optimise(Problem.from_spec(spec), evaluator, metric_column=column_name)
         opt_seconds = time.perf_counter() - started
     n = len(outcome.evaluations)
     started = time.perf_counter()
@@ -77,7 +78,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=5)
     parser.add_argument("--population", type=int, default=20)
-    parser.add_argument("--generations", type=int, default=4)
+    parser.add_argument("--generations", type=int, default=5)
     parser.add_argument("--duration", type=float, default=15.0)
     parser.add_argument("--workers", type=int, default=None)
     a = parser.parse_args()

@@ -247,11 +247,18 @@ def optimise(problem: Problem, evaluate: Callable, metric_column: Callable[[str]
 
 
 @contextmanager
-def shared_cluster(scheduler=None, dask_local=None):
+def shared_cluster(scheduler=None, dask_local=None, workers=None):
     """Yield (scheduler, dask_local) for a run of many sweeps: with ``dask_local`` one local Dask
-    cluster is started here and shared by every sweep (a cluster per generation costs seconds each)."""
+    cluster is started here and shared by every sweep (a cluster per generation costs seconds each);
+    a local run shares one process pool the same way (:func:`alpc.studies.runner.shared_pool`)."""
     if not dask_local:
-        yield scheduler, None
+        if scheduler:
+            yield scheduler, None
+        else:
+            from alpc.studies.runner import shared_pool
+
+            with shared_pool(workers):
+                yield None, None
         return
     from distributed import LocalCluster
 

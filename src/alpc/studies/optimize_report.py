@@ -351,7 +351,7 @@ def optimise_to_folder(spec, out_dir, command: str, resume: bool = False, worker
                                        shared_cluster)
     from alpc.version import __version__
 
-    with shared_cluster(scheduler, dask_local) as (scheduler, dask_local):
+    with shared_cluster(scheduler, dask_local, workers) as (scheduler, dask_local):
         evaluator = ModelEvaluator(spec, out_dir, resume=resume, workers=workers, scheduler=scheduler,
                                    dask_local=dask_local, progress=progress)
         evaluator.check_out()

@@ -24,6 +24,7 @@ import sys
 import time
 import uuid
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
@@ -244,13 +245,42 @@ def _worker_died(pool, slots, pending) -> WorkerDiedError:
                            f"continue from there")
 
 
-def _run_local(pending, scenario, workers: int) -> Iterator[tuple[Design, dict]]:
+def _new_pool(workers: int):
     warm_up()  # before forking: the workers inherit the loaded model
     methods = multiprocessing.get_all_start_methods()
     context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     slots, counter = context.Array("q", [-1] * workers, lock=False), context.Value("i", 0)
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker,
                                initargs=(os.getpid(), slots, counter))
+    return pool, slots
+
+
+_SHARED_POOL: list = []  # [(pool, slots, workers)] while a shared_pool() block runs
+
+
+@contextmanager
+def shared_pool(workers=None):
+    """One local process pool for a run of many sweeps (the generations of an optimisation, the
+    sample and references of a sensitivity study): starting a pool and warming its workers for
+    every sweep cost about half a second each. Inside the block, local sweeps with at most that
+    many workers use it; outside, each sweep has its own pool as before."""
+    count = _check_executor(workers, None, None)
+    if count is None or count <= 1:
+        yield
+        return
+    pool, slots = _new_pool(count)
+    _SHARED_POOL.append((pool, slots, count))
+    try:
+        yield
+    finally:
+        _SHARED_POOL.pop()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_local(pending, scenario, workers: int) -> Iterator[tuple[Design, dict]]:
+    shared = bool(_SHARED_POOL) and _SHARED_POOL[-1][2] >= workers
+    pool, slots = _SHARED_POOL[-1][:2] if shared else _new_pool(workers)
+    futures = {}
     try:
         futures = {pool.submit(_evaluate_tracked, DesignTask(d, scenario)): d for d in pending}
         for future in as_completed(futures):
@@ -260,9 +290,14 @@ def _run_local(pending, scenario, workers: int) -> Iterator[tuple[Design, dict]]
                 raise _worker_died(pool, slots, pending) from None
             yield futures[future], outcome
     except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+        if shared:
+            for future in futures:
+                future.cancel()
+        else:
+            pool.shutdown(wait=False, cancel_futures=True)
         raise
-    pool.shutdown()
+    if not shared:
+        pool.shutdown()
 
 
 def _worker_version() -> str:

@@ -145,7 +145,7 @@ def sensitivity_to_folder(spec, out_dir, command: str, resume=False, workers=Non
     from alpc.studies.optimize import evaluate_references, shared_cluster
     from alpc.studies.sensitivity import SampleFailure, model_evaluator, run_sensitivity
 
-    with shared_cluster(scheduler, dask_local) as (scheduler, dask_local):
+    with shared_cluster(scheduler, dask_local, workers) as (scheduler, dask_local):
         evaluate = model_evaluator(spec, out_dir, resume, workers, scheduler, dask_local, progress)
         try:
             outcome = run_sensitivity(spec, evaluate, column_name)
