@@ -190,6 +190,24 @@ def test_fmu_command_writes_the_fmu_and_refuses_a_bad_name(tmp_path, capsys):
     assert "must be a file name ending in .fmu" in capsys.readouterr().err
 
 
+def test_fmu_command_in_a_used_folder_refuses_only_an_existing_file(tmp_path, capsys, monkeypatch):
+    """The FMU is one file, so other files beside it do not matter (the README's command runs in
+    any folder); an existing FMU is replaced only with --force, and nothing else in the folder
+    changes. Oracle: the files of the folder before and after."""
+    from alpc import cli
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "notes.txt").write_text("mine")
+    assert cli.main(["fmu", "--out", "alpc_convertor.fmu"]) == 0
+    first = (tmp_path / "alpc_convertor.fmu").read_bytes()
+    assert cli.main(["fmu", "--out", "alpc_convertor.fmu", "--set", "converter.stroke=1100mm"]) == 2
+    assert "pass --force" in capsys.readouterr().err
+    assert (tmp_path / "alpc_convertor.fmu").read_bytes() == first
+    assert cli.main(["fmu", "--out", "alpc_convertor.fmu", "--set", "converter.stroke=1100mm", "--force"]) == 0
+    assert (tmp_path / "alpc_convertor.fmu").read_bytes() != first
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["alpc_convertor.fmu", "notes.txt"]
+
+
 def test_fmu_without_alpc_says_what_to_install(fmu_path, tmp_path):
     """Loaded by a Python that cannot import alpc (every sys.path folder holding an alpc package
     removed before FMPy loads the FMU), instantiation fails with the message naming the missing

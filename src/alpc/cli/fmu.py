@@ -8,6 +8,7 @@ def register(sub) -> None:
     fmu = sub.add_parser("fmu", help="build an FMI 2.0 co-simulation FMU of the convertor (pythonfmu)")
     add_parameter_options(fmu)
     fmu.add_argument("--out", default="alpc_convertor.fmu", help="FMU file to write (default alpc_convertor.fmu)")
+    fmu.add_argument("--force", action="store_true", help="replace an existing FMU file (default: refuse it)")
     fmu.set_defaults(func=_cmd_fmu)
 
 
@@ -22,7 +23,7 @@ def _cmd_fmu(args) -> int:
     from alpc.fmu.builder import build_fmu
 
     pset = load_parameters(args)
-    path = build_fmu(pset, args.out)
-    print(f"alpc: wrote {path} (FMI 2.0 co-simulation, parameter set '{pset.name}'); it runs where Python "
+    path = build_fmu(pset, args.out, force=args.force)
+    print(f"alpc: wrote {path} (FMI 2.0 co-simulation, parameter set '{pset.label}'); it runs where Python "
           f"with alpc is installed (docs/fmu.md)")
     return 0

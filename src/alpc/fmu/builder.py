@@ -57,23 +57,42 @@ else:
 '''
 
 
-def build_fmu(parameters="paper", out="alpc_convertor.fmu") -> Path:
+def build_fmu(parameters="paper", out="alpc_convertor.fmu", force: bool = True) -> Path:
     """Write the FMU of ``parameters`` (a ParameterSet, a built-in set name or a TOML path) to
-    ``out`` (a ``.fmu`` path; written atomically) and return its path."""
+    ``out`` (a ``.fmu`` path) and return its path. The file is built beside ``out`` and renamed
+    into place, so a failure or Ctrl-C leaves either the old file or none; ``force=False`` (the
+    command line without ``--force``) refuses to replace an existing file."""
+    import os
+    import shutil
+
     from pythonfmu import FmuBuilder
 
-    from alpc.io.outputs import staged_output
+    from alpc.errors import OutputError
     from alpc.parameters import ParameterSet, load_parameter_set
 
     out = Path(out)
     if out.suffix != ".fmu":
         raise ParameterError(f"--out = {str(out)!r} must be a file name ending in .fmu (e.g. alpc_convertor.fmu)")
+    if out.is_dir():
+        raise OutputError(f"--out {out} is a folder; name the .fmu file to write")
+    if out.exists() and not force:
+        raise OutputError(f"--out {out} exists; pass --force to replace it, or choose another name")
     pset = parameters if isinstance(parameters, ParameterSet) else load_parameter_set(parameters)
-    with tempfile.TemporaryDirectory(prefix="alpc-fmu-") as work, staged_output(out.parent) as stage:
-        work = Path(work)
-        script = work / "alpc_convertor.py"
-        script.write_text(SCRIPT.format(name=MODEL_NAME, version=__version__), encoding="utf-8")
-        (work / PARAMETER_FILE).write_text(pset.to_toml(), encoding="utf-8")
-        FmuBuilder.build_FMU(script, dest=stage / out.name, project_files=[work / PARAMETER_FILE],
-                             needsExecutionTool=True, canHandleVariableCommunicationStepSize=True)
+    parent = out.resolve().parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=".alpc-stage-", dir=parent))
+    except OSError as exc:
+        raise OutputError(f"--out {out}: the folder cannot be written ({exc.strerror})") from None
+    try:
+        with tempfile.TemporaryDirectory(prefix="alpc-fmu-") as work:
+            work = Path(work)
+            script = work / "alpc_convertor.py"
+            script.write_text(SCRIPT.format(name=MODEL_NAME, version=__version__), encoding="utf-8")
+            (work / PARAMETER_FILE).write_text(pset.to_toml(), encoding="utf-8")
+            FmuBuilder.build_FMU(script, dest=stage / out.name, project_files=[work / PARAMETER_FILE],
+                                 needsExecutionTool=True, canHandleVariableCommunicationStepSize=True)
+        os.replace(stage / out.name, out)  # one rename: the FMU is complete or absent
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
     return out
