@@ -18,7 +18,8 @@ from alpc.errors import ScenarioError
 from alpc.io.files import read_config
 from alpc.parameters import ParameterSet
 from alpc.simulation import Scenario
-from alpc.studies.spec import ParameterRange, _flatten, _load_base, _bad_key, _integer, parse_range, parse_scenario
+from alpc.studies.spec import (ParameterRange, _flatten, _integer, _load_base, parse_range, parse_scenario,
+                               settings_table)
 
 METHODS = ("nsga2", "nsga3", "ga", "auto")
 DIRECTIONS = ("min", "max")
@@ -156,15 +157,7 @@ def resolve_method(method, n_objectives: int, where: str) -> str:
 def parse_optimize_spec(data: dict, origin: str = "optimize spec", folder: Path | str = ".",
                         duration: float | None = None) -> OptimizeSpec:
     """An optimisation spec read from TOML -> :class:`OptimizeSpec` (``duration`` [s] overrides)."""
-    for key in data:
-        if key not in _TABLES:
-            raise _bad_key(key, _TABLES, f"{origin} (top level)")
-    settings = data.get("optimize", {})
-    if not isinstance(settings, dict):
-        raise ScenarioError(f"[optimize] in {origin} must be a table")
-    for key in settings:
-        if key not in _OPTIMIZE_KEYS:
-            raise _bad_key(key, _OPTIMIZE_KEYS, f"{origin} [optimize]")
+    settings = settings_table(data, _TABLES, "optimize", _OPTIMIZE_KEYS, origin)
     base = _load_base(settings.get("base", "paper"), origin, Path(folder))
     scenario = parse_scenario(data.get("scenario", {}), origin, duration)
     parameters = parse_parameters(base, data.get("parameters"), origin)

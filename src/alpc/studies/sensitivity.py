@@ -26,7 +26,7 @@ from alpc.parameters import ParameterSet
 from alpc.simulation import Scenario
 from alpc.studies.optimize import from_unit
 from alpc.studies.optimize_spec import check_metric, parse_parameters
-from alpc.studies.spec import ParameterRange, _bad_key, _integer, _load_base, parse_scenario
+from alpc.studies.spec import ParameterRange, _integer, _load_base, parse_scenario, settings_table
 
 METHODS = ("sobol", "morris")
 _TABLES = ("sensitivity", "scenario", "parameters", "metrics")
@@ -66,15 +66,7 @@ class SensitivityOutcome:
 
 def parse_sensitivity_spec(data: dict, origin: str = "sensitivity spec", folder: Path | str = ".",
                            duration: float | None = None) -> SensitivitySpec:
-    for key in data:
-        if key not in _TABLES:
-            raise _bad_key(key, _TABLES, f"{origin} (top level)")
-    settings = data.get("sensitivity", {})
-    if not isinstance(settings, dict):
-        raise ScenarioError(f"[sensitivity] in {origin} must be a table")
-    for key in settings:
-        if key not in _KEYS:
-            raise _bad_key(key, _KEYS, f"{origin} [sensitivity]")
+    settings = settings_table(data, _TABLES, "sensitivity", _KEYS, origin)
     where = f"{origin} [sensitivity]"
     method = settings.get("method", "sobol")
     if method not in METHODS:

@@ -67,6 +67,21 @@ def _bad_key(key: str, allowed, where: str) -> ScenarioError:
     return ScenarioError(f"unknown key {key!r} in {where}{hint}")
 
 
+def settings_table(data: dict, tables, section: str, keys, origin: str) -> dict:
+    """The ``[section]`` table of a spec, after checking that the spec has only ``tables`` and the
+    section only ``keys`` (an unknown key names its close matches); one check for every spec kind."""
+    for key in data:
+        if key not in tables:
+            raise _bad_key(key, tables, f"{origin} (top level)")
+    settings = data.get(section, {})
+    if not isinstance(settings, dict):
+        raise ScenarioError(f"[{section}] in {origin} must be a table")
+    for key in settings:
+        if key not in keys:
+            raise _bad_key(key, keys, f"{origin} [{section}]")
+    return settings
+
+
 def _integer(value, what: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise ScenarioError(f"{what} = {value!r} must be an integer >= {minimum}")
