@@ -279,3 +279,36 @@ def test_a_swallowed_ctrl_c_still_puts_nothing_in_place(tmp_path):
     finally:
         outputs.clear_interrupt()
     assert raised and list(tmp_path.iterdir()) == []
+
+
+def test_a_second_run_into_the_same_folder_is_refused_not_lost(tmp_path):
+    """Two runs into one --out at the same time (issue 12: both exited 0 and one run was lost
+    silently). Oracle: the folder's files. The first run to finish owns the folder; the other,
+    which checked the folder while it was still empty, finds it filled when it puts its files in
+    place, gets one line with exit 2, and neither run's files are mixed or lost."""
+    import os
+    import subprocess
+    import sys
+
+    from alpc.errors import OutputError
+    from alpc.io.outputs import staged_output
+
+    out = tmp_path / "run"
+    with pytest.raises(OutputError, match="was filled by another run while this one ran"):
+        with staged_output(out) as stage:  # this run checked: out does not exist yet
+            (stage / "mine.txt").write_text("second")
+            with staged_output(out) as other:  # the other run, started and finished meanwhile
+                (other / "theirs.txt").write_text("first")
+    assert sorted(p.name for p in out.iterdir()) == ["theirs.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no staging folder left
+    # the same through the command line: two real processes started together
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2] / "src"))
+    both = tmp_path / "both"
+    runs = [subprocess.Popen([sys.executable, "-m", "alpc.cli", "simulate", "--duration", "5s", "--no-plot",
+                              "--out", str(both)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+            for _ in range(2)]
+    results = [(r.wait(120), r.stderr.read()) for r in runs]
+    assert sorted(code for code, _ in results) == [0, 2], results  # never both 0: one run would be lost
+    loser = next(err for code, err in results if code == 2)  # refused at the start or at the end
+    assert len(loser.strip().splitlines()) == 1 and str(both) in loser, loser
+    assert sorted(p.name for p in both.iterdir()) == ["parameters.toml", "summary.json", "timeseries.csv"]

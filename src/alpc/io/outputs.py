@@ -119,12 +119,22 @@ def staged_output(out_dir, force: bool = False, option: str = "--out", into_stor
         if _interrupted:  # a Ctrl-C that a C callback swallowed: still nothing is put in place
             raise KeyboardInterrupt
         old = None
-        if out.is_dir() and any(out.iterdir()):  # with force: set the old content aside first
+        if force and out.is_dir() and any(out.iterdir()):  # set the old content aside first
             old = Path(tempfile.mkdtemp(prefix=".alpc-old-", dir=parent))
             os.replace(out, old / "content")
-        elif out.is_dir():
-            out.rmdir()
-        os.replace(stage, out)  # one rename: the folder is complete or absent
+        try:
+            # one rename: the folder is complete or absent. It replaces a missing or empty folder
+            # only; one that another run filled while this one ran (two runs into one --out) is
+            # refused by the rename itself (ENOTEMPTY), so neither run's files are lost silently
+            os.replace(stage, out)
+        except OSError as exc:
+            if old is not None:
+                os.replace(old / "content", out)
+            from alpc.errors import OutputError
+
+            raise OutputError(f"{option} {out} was filled by another run while this one ran ({exc.strerror}); "
+                              f"this run's files were not put there: choose another {option}, or pass --force "
+                              f"to replace it") from None
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
     finally:
