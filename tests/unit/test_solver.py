@@ -117,3 +117,31 @@ def test_cvode_codes_are_used_by_name():
                     "CVodeCreate", "_cvode"):
                 assert not any(isinstance(a, ast.Constant) and type(a.value) is int for a in node.args), \
                     f"{path.name}:{node.lineno} passes CVODE a bare constant"
+
+
+def test_no_message_file_is_left_behind(tmp_path, monkeypatch):
+    """CVODE's messages go to a private temporary file per run, read back and removed. Oracle:
+    the temporary folder (pointed at an empty one) is empty again after a normal run, a refused
+    set-up (a negative tolerance) and an Integrator that is only garbage-collected, never closed
+    (as an FMU instance may be)."""
+    import gc
+    import tempfile
+
+    import numpy as np
+
+    from alpc.errors import SolverError
+    from alpc.model.derived import initial_state, pack
+    from alpc.parameters import load_parameter_set
+    from alpc.solver import integrate
+    from alpc.solver.integrate import Integrator
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    p = load_parameter_set("paper")
+    integrate(pack(p), initial_state(p), np.linspace(0.0, 0.2, 21))
+    with pytest.raises(SolverError, match="CVodeSVtolerances failed"):
+        integrate(pack(p), initial_state(p), np.linspace(0.0, 0.2, 21), atol_scale=-1.0)
+    kept = Integrator(pack(p), initial_state(p))
+    kept.advance_to(0.01)
+    del kept
+    gc.collect()
+    assert list(tmp_path.iterdir()) == []

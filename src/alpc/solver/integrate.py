@@ -139,6 +139,7 @@ class _Cvode:
         failed = [(call, flag) for call, flag in checks if flag != CV_SUCCESS]
         if failed:
             self.close()
+            self.messages()  # reads and removes the message file
             call, flag = failed[0]
             # CVodeSetLinearSolver returns CVLS codes, which reuse CVODE's numbers for other meanings
             what = f"flag {flag}" if call == "CVodeSetLinearSolver" else flag_text(flag)
@@ -342,9 +343,8 @@ class Integrator:
         self.solver.messages()  # reads and removes the message file (kept in solver.messages())
 
     def __del__(self):
-        solver = getattr(self, "solver", None)
-        if solver is not None:
-            solver.close()
+        if getattr(self, "solver", None) is not None:
+            self.close()  # also removes CVODE's message file (an FMU instance may never be closed)
 
     def _reverse(self, t):
         """Apply a valve reversal at time t and restart the integrator from the current state."""
