@@ -11,6 +11,7 @@ the default 1 ms step holds about 40 MB instead of 5.6 GB.
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
@@ -37,9 +38,22 @@ class Recording:
     blocks: int
 
 
+#: [s] the coarsest sample step the statistics are taken at: a coarser ``--output-step`` only thins
+#: what is written (a 100 ms step once moved the torque variance by 15 %)
+METRIC_STEP = 1e-3
+
+
 def record(parameters, scenario, folder, plot: bool = True, on_progress=None, block: int = BLOCK_SAMPLES) -> Recording:
-    """Simulate ``parameters`` under ``scenario`` and write the run's files into ``folder``."""
+    """Simulate ``parameters`` under ``scenario`` and write the run's files into ``folder``.
+
+    The run is sampled at ``output_step / k`` with the smallest whole ``k`` that makes it at most
+    :data:`METRIC_STEP`; the summary, figure and detail use every sample, and the CSV every k-th,
+    which is the ``output_step`` grid itself."""
     folder = Path(folder)
+    stride = max(1, math.ceil(scenario.output_step / METRIC_STEP - 1e-9))
+    written = scenario
+    if stride > 1:
+        scenario = dataclasses.replace(scenario, output_step=scenario.output_step / stride)
     n_total = int(round(scenario.duration / scenario.output_step)) + 1
     statistics = WindowStatistics()
     envelope = Envelope(-(-n_total // DISPLAY_BUCKETS))
@@ -52,7 +66,8 @@ def record(parameters, scenario, folder, plot: bool = True, on_progress=None, bl
             headers = ["time [s]"] + [f"{name} [{unit or '-'}]" for name, (unit, _) in factors.items()]
             state["csv"] = CsvStream(folder / "timeseries.csv", headers, background=True)
         # fresh arrays (the product), so the background writer may read them while we go on
-        state["csv"].write([t] + [values * state["factors"][name][1] for name, values in signals.items()])
+        keep = slice(None) if stride == 1 else (np.rint(t / scenario.output_step).astype(np.int64) % stride == 0)
+        state["csv"].write([t[keep]] + [values[keep] * state["factors"][name][1] for name, values in signals.items()])
         statistics.add(t, signals, reversals)
         envelope.add(t, signals)
         state["tail"] = (state["tail"] + [(t.copy(), {k: v.copy() for k, v in signals.items()})])[-2:]
@@ -62,7 +77,7 @@ def record(parameters, scenario, folder, plot: bool = True, on_progress=None, bl
     try:  # the CSV's last block is formatted in the background while the summary and figure are made
         meta = simulate_blocks(parameters, scenario, on_block, block=block, on_progress=on_progress)
         t, signals = envelope.result()
-        shown = dataclasses.replace(meta, t=t, signals=signals)
+        shown = dataclasses.replace(meta, t=t, signals=signals, scenario=written)  # the step asked for
         summary = shown.summary()
         _exact_statistics(summary, statistics)
         tail_t = np.concatenate([b[0] for b in state["tail"]])

@@ -17,8 +17,9 @@ def register(sub) -> None:
     add_parameter_options(sim)
     sim.add_argument("--duration", default="30s", help="simulated time, up to 1h (default 30s: 10 strokes)")
     sim.add_argument("--output-step", default="1ms",
-                     help="time between stored samples (default 1ms): the rows of timeseries.csv and the samples "
-                          "the averages are taken over; the solver's own steps are adaptive and independent of it. "
+                     help="time between stored samples (default 1ms): the rows of timeseries.csv; the summary and "
+                          "figure are taken at 1ms or finer whatever this step, and the solver's own steps are "
+                          "adaptive and independent of it. "
                           "A coarser step writes a smaller file (1h at 1ms is about 3.6 million rows, 2.8 GB), "
                           "but the averages need 1ms or finer")
     sim.add_argument("--rtol", default="1e-6", help="relative tolerance (default 1e-6)")
