@@ -208,7 +208,7 @@ def paper_answers(spec, outcome, references) -> list:
     torque, air = column_name("torque_mean"), column_name("air_mass_per_cycle")
     eff, var = column_name("efficiency_load_over_air_exergy"), column_name("torque_cycle_variance")
     col = {k: parameter_column(n) for k, n in (("n", "converter.area_ratio"), ("p", "supply.pressure"),
-                                             ("R", "hydraulics.orifice_diameter"), ("L", "converter.stroke"))}
+                                             ("d_or", "hydraulics.orifice_diameter"), ("L", "converter.stroke"))}
     answers = [("h2", "The paper's choices, answered from this run")]
 
     def reference_dominated(label):
@@ -241,19 +241,19 @@ def paper_answers(spec, outcome, references) -> list:
                          f"dominated by {_shown(dom65)} front designs. Along the front, pressure "
                          f"correlates with mean torque at rho = {_spearman(p, front[torque].to_numpy(float)):+.2f} and "
                          f"with efficiency at rho = {_spearman(p, front[eff].to_numpy(float)):+.2f}."))
-    R = ok[col["R"]].to_numpy(float) * 1e3
-    Rf = front[col["R"]].to_numpy(float) * 1e3
+    d_or = ok[col["d_or"]].to_numpy(float) * 1e3  # orifice diameters [mm], feasible designs
+    d_or_front = front[col["d_or"]].to_numpy(float) * 1e3
     one = [ref.loc[k] for k in one_at_a_time_labels(spec, "orifice") if k in ref.index]
     trend = ""
     if _complete(one, (torque, var, eff)):
         trend = (f" One at a time (2.5 / 3 / 3.5 mm, the rest at the paper's values): mean torque "
                  f"{' / '.join(fmt(r[torque]) for r in one)} N m, torque variance per cycle "
                  f"{' / '.join(fmt(r[var]) for r in one)} (N m)^2, efficiency {' / '.join(fmt(r[eff]) for r in one)}.")
-    rho = {"mean torque": _spearman(R, ok[torque].to_numpy(float)),
-           "torque variance": -_spearman(R, ok[var].to_numpy(float)),
-           "efficiency": _spearman(R, ok[eff].to_numpy(float))}  # sign: > 0 is better
+    rho = {"mean torque": _spearman(d_or, ok[torque].to_numpy(float)),
+           "torque variance": -_spearman(d_or, ok[var].to_numpy(float)),
+           "efficiency": _spearman(d_or, ok[eff].to_numpy(float))}  # sign: > 0 is better
     worse = [k for k, v in rho.items() if v < 0]
-    at_limit = np.mean(Rf >= 4.4)
+    at_limit = np.mean(d_or_front >= 4.4)
     verdict = ("Answer: yes, every objective improves with it and most of the front sits at the limit. "
                if not worse and at_limit > 0.5 else
                f"Answer: no, a bigger orifice worsens the {' and the '.join(worse)}. " if worse else
@@ -261,10 +261,10 @@ def paper_answers(spec, outcome, references) -> list:
                f"front sits at the 4.5 mm limit. ")
     answers.append(("h3", "Is a bigger orifice always better?"))
     answers.append(("p", verdict + f"Over all {len(ok)} feasible designs the orifice correlates with mean torque at rho = "
-                         f"{_spearman(R, ok[torque].to_numpy(float)):+.2f}, with torque variance at rho = "
-                         f"{_spearman(R, ok[var].to_numpy(float)):+.2f} and with efficiency at rho = "
-                         f"{_spearman(R, ok[eff].to_numpy(float)):+.2f}. The front uses {Rf.min():.3g} to {Rf.max():.3g} mm "
-                         f"(median {np.median(Rf):.3g} mm; {int(np.sum(Rf >= 4.4))} of {len(Rf)} at the 4.5 mm limit)."
+                         f"{_spearman(d_or, ok[torque].to_numpy(float)):+.2f}, with torque variance at rho = "
+                         f"{_spearman(d_or, ok[var].to_numpy(float)):+.2f} and with efficiency at rho = "
+                         f"{_spearman(d_or, ok[eff].to_numpy(float)):+.2f}. The front uses {d_or_front.min():.3g} to {d_or_front.max():.3g} mm "
+                         f"(median {np.median(d_or_front):.3g} mm; {int(np.sum(d_or_front >= 4.4))} of {len(d_or_front)} at the 4.5 mm limit)."
                          + trend + " 'Always better' holds only if every correlation has the better sign and the "
                          "front sits at the upper limit."))
     L = front[col["L"]].to_numpy(float)

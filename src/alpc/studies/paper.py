@@ -48,8 +48,8 @@ STUDIES: dict[str, StudyDefinition] = {s.key: s for s in (
                     "Figures 7-8", "Figures 9-10", "piston stroke L"),
     StudyDefinition("area_ratio", "converter.area_ratio", "n", "", (6.0, 8.0, 10.0), (4.0, 14.0, 11),
                     "Figures 11-12", "Figures 13-14", "area ratio n"),
-    StudyDefinition("orifice", "hydraulics.orifice_diameter", "R", "mm", (2.5, 3.0, 3.5), (2.0, 4.5, 11),
-                    "Figures 15-16", "Figures 17-18", "oil orifice R"),
+    StudyDefinition("orifice", "hydraulics.orifice_diameter", "d_or", "mm", (2.5, 3.0, 3.5), (2.0, 4.5, 11),
+                    "Figures 15-16", "Figures 17-18", "oil orifice d_or (the paper's R)"),
     StudyDefinition("input_pressure", "supply.pressure", "p_in", "MPa", (0.5, 0.6, 0.7), (0.4, 0.8, 9),
                     "Figures 19-20", "Figures 21-22", "input pressure p_in (gauge)"),
 )}
