@@ -10,12 +10,14 @@ from llvmlite import ir
 from numba import carray, cfunc, njit, types
 from numba.extending import intrinsic
 
+from alpc.solver import cached_loads
 from alpc.solver import sundials as _sundials
 from alpc.solver.sundials import CV_NORMAL, CV_SUCCESS
 from alpc.model import layout as L
 from alpc.model.system import evaluate, switch_function
 
 _sundials.libraries()  # must precede the cfunc definitions: they link N_VGetArrayPointer
+cached_loads.install()  # so do the cache loads: these cfuncs load at definition (0.5 s less start-up)
 
 # CVODE (unlike CVODES) has no separate quadratures: the running integrals ride along as extra
 # states that nothing depends on, so they cost a few Jacobian columns and no accuracy.
