@@ -1,8 +1,8 @@
 """Exception hierarchy: every error alpc raises on purpose is an :class:`AlpcError`.
 
-The CLI maps :class:`ParameterError`, :class:`ScenarioError`, :class:`DataError` and
-:class:`OutputError` to exit
-code 2 and :class:`SolverError` to exit code 3, printing the message without a traceback.
+The CLI maps :class:`ParameterError`, :class:`ScenarioError`, :class:`DataError`,
+:class:`OutputError` and :class:`FigureError` to exit code 2 and :class:`SolverError` to exit
+code 3, printing the message without a traceback.
 """
 
 
@@ -34,3 +34,8 @@ class SolverError(AlpcError, RuntimeError):
 class WorkerDiedError(SolverError):
     """A worker process of a sweep died (killed, or crashed outside Python) while running a
     design; the message names the design and says that ``--resume`` continues (exit code 3)."""
+
+
+class FigureError(AlpcError):
+    """A figure could not be drawn (its drawing failed, or the process drawing it died); the run's
+    other files are then not put in place either (exit code 2)."""

@@ -18,7 +18,7 @@ import numpy as np
 
 from alpc.analysis.streaming import WindowStatistics
 from alpc.io.outputs import CsvStream, write_json
-from alpc.plotting import DISPLAY_BUCKETS, Envelope, last_cycles, plot_overview
+from alpc.plotting import DISPLAY_BUCKETS, LONG_RUN_S, Envelope, last_cycles, plot_overview
 from alpc.results import display_unit
 from alpc.simulation import BLOCK_SAMPLES, simulate_blocks
 
@@ -43,12 +43,18 @@ class Recording:
 METRIC_STEP = 1e-3
 
 
-def record(parameters, scenario, folder, plot: bool = True, on_progress=None, block: int = BLOCK_SAMPLES) -> Recording:
+def record(parameters, scenario, folder, plot: bool = True, on_progress=None, block: int = BLOCK_SAMPLES,
+           figure=None) -> Recording:
     """Simulate ``parameters`` under ``scenario`` and write the run's files into ``folder``.
 
     The run is sampled at ``output_step / k`` with the smallest whole ``k`` that makes it at most
     :data:`METRIC_STEP`; the summary, figure and detail use every sample, and the CSV every k-th,
-    which is the ``output_step`` grid itself."""
+    which is the ``output_step`` grid itself.
+
+    ``figure``: a :class:`alpc.io.figure_process.FigureProcess` that draws overview.png (the CLI
+    forks one at its start, so matplotlib loads while this simulates) while the summary is written
+    and the CSV finished here; it is closed before this returns, so when ``folder`` is removed after
+    a failure no drawing can still be writing into it. By default the figure is drawn here."""
     folder = Path(folder)
     stride = max(1, math.ceil(scenario.output_step / METRIC_STEP - 1e-9))
     written = scenario
@@ -83,14 +89,37 @@ def record(parameters, scenario, folder, plot: bool = True, on_progress=None, bl
         tail_t = np.concatenate([b[0] for b in state["tail"]])
         tail = {k: np.concatenate([b[1][k] for b in state["tail"]]) for k in signals}
         detail = last_cycles(dataclasses.replace(meta, t=tail_t, signals=tail))
+        if plot and figure is not None:  # drawn by the other process while this one writes the rest
+            drawn = _drawable(shown), _drawable(detail) if float(t[-1] - t[0]) > LONG_RUN_S else None
+            figure.submit(plot_overview, drawn[0], folder / "overview.png", name="overview.png", summary=summary,
+                          detail=drawn[1])
         write_json(folder / "summary.json", summary)
         (folder / "parameters.toml").write_text(meta.parameters.to_toml(), encoding="utf-8")
-        if plot:
+        if plot and figure is None:
             plot_overview(shown, folder / "overview.png", summary=summary, detail=detail)
+        if state["csv"] is not None:
+            state["csv"].close()
+        if plot and figure is not None:
+            figure.wait()
     finally:
         if state["csv"] is not None:
             state["csv"].close()
+        if figure is not None:
+            figure.close()
     return Recording(shown, summary, detail, state["peak"], state["blocks"])
+
+
+@dataclasses.dataclass(frozen=True)
+class _Named:
+    """What a figure needs of a parameter set (its label), picklable for the figure process: a
+    ParameterSet is not (its values are read-only mappings)."""
+
+    label: str
+
+
+def _drawable(result):
+    """``result`` as the figure process can receive it: everything but the parameter set, whose label stays."""
+    return dataclasses.replace(result, parameters=_Named(result.parameters.label))
 
 
 def _si_unit(name: str) -> str:

@@ -58,6 +58,21 @@ class _Progress:
 
 
 def _cmd_simulate(args) -> int:
+    from contextlib import nullcontext
+
+    from alpc.errors import FigureError
+    from alpc.io.figure_process import FigureProcess
+
+    # first of all: the figure's process imports matplotlib on the other core while this one
+    # loads the parameters and numba and simulates (docs/architecture.md, "Start-up")
+    with (nullcontext() if args.no_plot else FigureProcess()) as figure:
+        try:
+            return _simulate(args, figure)
+        except FigureError as exc:
+            raise FigureError(f"{exc}; nothing was written (--no-plot writes the run without the figure)") from None
+
+
+def _simulate(args, figure) -> int:
     from alpc.io.outputs import staged_output
     from alpc.parameters.schedule import read_input_schedule
     from alpc.recording import record
@@ -71,7 +86,7 @@ def _cmd_simulate(args) -> int:
     progress = _Progress(scenario.duration)
     try:
         with staged_output(args.out, force=args.force) as stage:
-            run = record(pset, scenario, stage, plot=not args.no_plot, on_progress=progress)
+            run = record(pset, scenario, stage, plot=not args.no_plot, on_progress=progress, figure=figure)
     finally:
         progress.close()
     s = run.summary

@@ -1,0 +1,210 @@
+"""One figure drawn by a second process while the first one still computes.
+
+A warm ``alpc simulate`` spends about 0.6 s importing matplotlib and 0.4 s drawing overview.png,
+on top of about 0.6 s loading and running the simulation, all on one core. :class:`FigureProcess`
+forks at the start of the command: the child imports matplotlib (:func:`alpc.io.figures.pyplot`)
+while the parent loads numba and simulates, then receives one drawing job (a function and its
+picklable arguments, plain arrays and dicts) through a pipe, runs it and reports back. The
+parent waits for it before it puts its files in place.
+
+The rules that keep this safe:
+
+- the child writes only what its job writes (into the caller's staging folder), ignores SIGINT
+  (the parent handles Ctrl-C) and leaves with ``os._exit``, never through the parent's clean-up;
+- :meth:`FigureProcess.close` kills and reaps the child unless it has finished, so the caller,
+  closing it before it removes its staging folder, can never leave a half-drawn file behind;
+- a job that fails, or a child that dies, raises :class:`~alpc.errors.FigureError` with one line.
+
+Where forking is not available or brings nothing (not Linux, one core) the job runs in this
+process when :meth:`~FigureProcess.submit` is called, with the same errors.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import sys
+
+from alpc.errors import FigureError
+
+
+def _fork_pays() -> bool:
+    """Fork only on Linux (elsewhere matplotlib's GUI frameworks may not survive a fork) and with
+    a second core to run on."""
+    if not sys.platform.startswith("linux") or not hasattr(os, "fork"):
+        return False
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return cores > 1
+
+
+class FigureProcess:
+    """A child process that imports matplotlib now and runs one drawing job later.
+
+    ``submit(function, *args, name=..., **kwargs)`` hands it the job; ``wait()`` blocks until
+    the job is done (raises FigureError if it failed); ``close()`` (also on leaving a ``with``
+    block) ends the child whatever its state. ``forked`` says whether a child runs the job."""
+
+    def __init__(self, fork: bool | None = None):
+        self.pid, self.job_fd, self.reply_fd, self.forked = None, None, None, False
+        self.writer, self.pending, self.name = None, None, "the figure"
+        if not (_fork_pays() if fork is None else fork):
+            return
+        job_read, job_write = os.pipe()
+        reply_read, reply_write = os.pipe()
+        for stream in (sys.stdout, sys.stderr):  # nothing buffered may be written twice
+            try:
+                stream.flush()
+            except (AttributeError, OSError, ValueError):
+                pass
+        pid = os.fork()
+        if pid == 0:  # the child: never returns
+            os.close(job_write)
+            os.close(reply_read)
+            _child(job_read, reply_write)
+        os.close(job_read)
+        os.close(reply_write)
+        self.pid, self.job_fd, self.reply_fd, self.forked = pid, job_write, reply_read, True
+
+    def submit(self, function, *args, name: str = "the figure", **kwargs) -> None:
+        """Run ``function(*args, **kwargs)`` in the child (arguments are pickled: plain data only),
+        or here and now without one. ``name`` (e.g. ``overview.png``) is what an error names."""
+        self.name = name
+        if not self.forked:
+            self.pending = _run(function, args, kwargs)
+            return
+        import threading
+
+        data = pickle.dumps((function, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
+
+        def send():  # in a thread: the child reads only once matplotlib is imported
+            try:
+                _write_all(self.job_fd, data)
+            except OSError:  # the child died: wait() says how
+                pass
+            finally:
+                os.close(self.job_fd)
+                self.job_fd = None
+
+        self.writer = threading.Thread(target=send, name="alpc-figure-job", daemon=True)
+        self.writer.start()
+
+    def wait(self) -> None:
+        """Block until the submitted job is done; raise FigureError if it failed or its process died."""
+        if not self.forked:
+            failure, self.pending = self.pending, None
+            if failure:
+                raise FigureError(f"{self.name} could not be drawn ({failure})")
+            return
+        if self.writer is None:
+            raise RuntimeError("FigureProcess.wait() without a submitted job")
+        reply = _read_all(self.reply_fd)
+        self.writer.join()
+        self.writer = None
+        status = self._reap()
+        try:
+            failure = pickle.loads(reply) if reply else _died(status)
+        except Exception:  # a reply cut short
+            failure = _died(status)
+        if failure:
+            raise FigureError(f"{self.name} could not be drawn ({failure})")
+
+    def _reap(self):
+        pid, self.pid = self.pid, None
+        _, status = os.waitpid(pid, 0)
+        if self.reply_fd is not None:
+            os.close(self.reply_fd)
+            self.reply_fd = None
+        return status
+
+    def close(self) -> None:
+        """End the child if it still runs (killed: whatever it was drawing is never finished) and
+        reap it, so nothing it writes can appear afterwards."""
+        if self.pid is not None:
+            try:
+                os.kill(self.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        if self.writer is not None:  # a dead reader ends its write (EPIPE)
+            self.writer.join()
+            self.writer = None
+        if self.job_fd is not None:  # a child still alive sees the end of its job pipe
+            os.close(self.job_fd)
+            self.job_fd = None
+        if self.pid is not None:
+            self._reap()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _run(function, args, kwargs) -> str:
+    """Run one job; '' on success, else what went wrong in one line (Ctrl-C is not caught)."""
+    try:
+        function(*args, **kwargs)
+    except Exception as exc:
+        text = " ".join(str(exc).split()) or "no message"
+        return f"{type(exc).__name__}: {text}"
+    return ""
+
+
+def _child(job_fd: int, reply_fd: int) -> None:
+    """The forked child's whole life: import matplotlib, read one job, run it, reply, exit."""
+    code = 1
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+        failure = ""
+        try:
+            from alpc.io.figures import pyplot
+
+            pyplot()  # the point of the child: matplotlib is imported while the parent works
+        except Exception as exc:  # reported as the job's failure, once there is a job
+            failure = f"matplotlib could not be loaded: {type(exc).__name__}: {exc}"
+        data = _read_all(job_fd)
+        if data:  # no job (the parent closed the pipe without one): nothing to do
+            if not failure:
+                try:
+                    function, args, kwargs = pickle.loads(data)
+                except Exception as exc:
+                    failure = f"the job could not be read: {type(exc).__name__}: {exc}"
+                else:
+                    failure = _run(function, args, kwargs)
+            _write_all(reply_fd, pickle.dumps(" ".join(failure.split())))
+        code = 0
+    except BaseException:  # noqa: BLE001 - no traceback from a child: the parent reports its end
+        code = 1
+    finally:
+        try:
+            sys.stderr.flush()
+        finally:
+            os._exit(code)
+
+
+def _read_all(fd: int) -> bytes:
+    chunks = []
+    while True:
+        chunk = os.read(fd, 1 << 16)
+        if not chunk:
+            return b"".join(chunks)
+        chunks.append(chunk)
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+def _died(status: int) -> str:
+    if os.WIFSIGNALED(status):
+        try:
+            name = signal.Signals(os.WTERMSIG(status)).name
+        except ValueError:
+            name = f"signal {os.WTERMSIG(status)}"
+        return f"its process was killed by {name}"
+    return f"its process ended with exit code {os.waitstatus_to_exitcode(status)} before it finished"

@@ -1,0 +1,168 @@
+"""The two start-up mechanisms of ``alpc simulate`` (issue 7, section 3), each against what it
+must keep: the same outputs, and one line with nothing written when it fails.
+
+Oracles: byte equality of the files against a run without the mechanism (numba refreshed fully
+before anything loads; the figure drawn in this process), exact; the modules a process has loaded
+(``sys.modules``); the output-folder and Ctrl-C contracts of the CLI (exit codes 2 and 130, one
+stderr line, no output or staging folder left, no process left running).
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from alpc import cli
+from alpc.errors import FigureError
+from alpc.io.figure_process import FigureProcess
+
+SRC = Path(__file__).resolve().parents[2] / "src"
+ENV = dict(os.environ, PYTHONPATH=str(SRC))
+RUN = "import sys; from alpc.cli import main; code = main(sys.argv[1:]); {after}; sys.exit(code)"
+NOT_NEEDED = ("numba.np.arraymath", "numba.np.linalg", "numba.typed.typeddict", "scipy.linalg")
+
+
+def _python(code: str, *argv, cwd=None):
+    return subprocess.run([sys.executable, "-c", code, *map(str, argv)], env=ENV, cwd=cwd, capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_cached_code_loads_without_numbas_compiler_and_gives_the_same_files(tmp_path):
+    """solver.cached_loads: a warm ``alpc simulate --no-plot`` loads none of numba's compiler
+    registries (nor scipy.linalg, which its BLAS check imports), and writes timeseries.csv and
+    summary.json byte for byte as a process that refreshed numba's CPU target in full before
+    loading anything (numba's own way; the solver's wall time left out of the comparison)."""
+    argv = ["simulate", "--duration", "10s", "--no-plot", "--out"]
+    show = f"print('loaded:', ','.join(m for m in {NOT_NEEDED!r} if m in sys.modules), file=sys.stderr)"
+    _python(RUN.format(after="pass"), *argv, tmp_path / "warm")  # fills the cache if a test changed it
+    lean = _python(RUN.format(after=show), *argv, tmp_path / "lean")
+    assert lean.returncode == 0, lean.stderr
+    assert lean.stderr.strip().splitlines()[-1] == "loaded:", lean.stderr
+    full = _python("from numba.core.registry import cpu_target; cpu_target.target_context.refresh(); "
+                   + RUN.format(after=show), *argv, tmp_path / "full")
+    assert full.returncode == 0, full.stderr
+    assert "numba.np.arraymath" in full.stderr  # the oracle run did take numba's full path
+    assert (tmp_path / "lean" / "timeseries.csv").read_bytes() == (tmp_path / "full" / "timeseries.csv").read_bytes()
+    summaries = [json.loads((tmp_path / name / "summary.json").read_text()) for name in ("lean", "full")]
+    for summary in summaries:
+        summary["solver"].pop("wall_time_s")
+    assert summaries[0] == summaries[1]
+
+
+@pytest.mark.parametrize("duration", [10.0, 70.0])
+def test_the_figure_drawn_by_the_child_is_the_one_drawn_here(duration, tmp_path):
+    """recording.record with a FigureProcess (matplotlib in a forked child, the data pickled to
+    it) against record drawing in this process: the same overview.png byte for byte, for a
+    short run and a long one (> plotting.LONG_RUN_S, whole run and detail panels); the other
+    files too."""
+    from alpc.recording import record
+    from alpc.simulation import Scenario
+
+    here, child = tmp_path / "here", tmp_path / "child"
+    here.mkdir()
+    child.mkdir()
+    record("paper", Scenario(duration=duration), here, plot=True)
+    with FigureProcess(fork=True) as figure:
+        assert figure.forked
+        record("paper", Scenario(duration=duration), child, plot=True, figure=figure)
+    png = (here / "overview.png").read_bytes()
+    assert len(png) > 10_000 and png == (child / "overview.png").read_bytes()
+    assert (here / "timeseries.csv").read_bytes() == (child / "timeseries.csv").read_bytes()
+
+
+def _broken_figure(result, path, **kwargs):
+    Path(path).write_bytes(b"half a PNG")  # what a drawing that fails midway may leave
+    raise ValueError("the figure broke\non two lines")
+
+
+def _killed_figure(result, path, **kwargs):
+    Path(path).write_bytes(b"half a PNG")
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+@pytest.mark.parametrize("job, says", [(_broken_figure, "(ValueError: the figure broke on two lines)"),
+                                       (_killed_figure, "(its process was killed by SIGKILL)")])
+def test_a_failed_figure_gives_one_line_exit_2_and_nothing_written(job, says, tmp_path, capsys, monkeypatch):
+    """The figure's process raises, or dies, after writing part of overview.png: ``alpc simulate``
+    exits 2 with one stderr line naming overview.png, what happened and --no-plot, no traceback,
+    and neither the output folder nor its staging folder remains."""
+    monkeypatch.setattr("alpc.recording.plot_overview", job)  # the child is a fork: it has the patch
+    code = cli.main(["simulate", "--duration", "2s", "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert err.startswith("alpc: error: overview.png could not be drawn " + says), err
+    assert "nothing was written (--no-plot writes the run without the figure)" in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_figure_error_is_the_same_without_a_child(tmp_path):
+    """FigureProcess without fork (another platform, one core) runs the job in this process
+    with the same one-line FigureError."""
+    figure = FigureProcess(fork=False)
+    assert not figure.forked
+    figure.submit(_broken_figure, None, tmp_path / "overview.png", name="overview.png")
+    with pytest.raises(FigureError, match=r"^overview.png could not be drawn \(ValueError: the figure broke on two "
+                                          r"lines\)$"):
+        figure.wait()
+
+
+def test_an_unused_figure_process_ends_at_once():
+    """A command that fails before it has a figure to draw (bad input) closes the child it forked:
+    it is gone (reaped) within a second, whether or not matplotlib was imported yet."""
+    figure = FigureProcess(fork=True)
+    pid = figure.pid
+    started = time.monotonic()
+    figure.close()
+    assert time.monotonic() - started < 1.0
+    with pytest.raises(ChildProcessError, match="No child processes"):
+        os.waitpid(pid, os.WNOHANG)
+
+
+SLOW_FIGURE = """
+import os, sys, time
+from pathlib import Path
+import alpc.recording
+
+def slow_figure(result, path, **kwargs):  # pickled by name: the forked child has this __main__
+    Path(path).write_bytes(b"half a PNG")
+    Path(sys.argv[1]).write_text(str(os.getpid()))
+    time.sleep(60)
+
+alpc.recording.plot_overview = slow_figure
+from alpc.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+@pytest.mark.parametrize("whole_group", [False, True])
+def test_ctrl_c_while_the_child_draws_exits_130_and_leaves_nothing(whole_group, tmp_path):
+    """SIGINT to the command (or, as a terminal's Ctrl-C does, to its whole process group) while
+    the figure's child is drawing: exit 130, the last line says nothing was written, no
+    traceback from either process, no output or staging folder, and the child no longer runs."""
+    marker = tmp_path / "drawing.pid"
+    proc = subprocess.Popen([sys.executable, "-c", SLOW_FIGURE, str(marker), "simulate", "--duration", "2s",
+                             "--out", "run"], cwd=tmp_path, env=ENV, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not (marker.exists() and marker.read_text()):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the figure was never started"
+        time.sleep(0.05)
+    child = int(marker.read_text())
+    if whole_group:
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and err.strip().splitlines() == ["alpc: interrupted; nothing was written"], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["drawing.pid"]
+    with pytest.raises(ProcessLookupError):
+        os.kill(child, 0)
