@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -109,17 +110,11 @@ def record(parameters, scenario, folder, plot: bool = True, on_progress=None, bl
     return Recording(shown, summary, detail, state["peak"], state["blocks"])
 
 
-@dataclasses.dataclass(frozen=True)
-class _Named:
-    """What a figure needs of a parameter set (its label), picklable for the figure process: a
-    ParameterSet is not (its values are read-only mappings)."""
-
-    label: str
-
-
 def _drawable(result):
-    """``result`` as the figure process can receive it: everything but the parameter set, whose label stays."""
-    return dataclasses.replace(result, parameters=_Named(result.parameters.label))
+    """``result`` as the figure's process receives it (pickled): without the parameter set, whose
+    label the title needs (a ParameterSet does not pickle: its values are read-only mappings), and
+    without the scenario (the child would import the simulation, numba and all, to unpickle it)."""
+    return dataclasses.replace(result, parameters=SimpleNamespace(label=result.parameters.label), scenario=None)
 
 
 def _si_unit(name: str) -> str:

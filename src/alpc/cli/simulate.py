@@ -65,7 +65,8 @@ def _cmd_simulate(args) -> int:
 
     # first of all: the figure's process imports matplotlib on the other core while this one
     # loads the parameters and numba and simulates (docs/architecture.md, "Start-up")
-    with (nullcontext() if args.no_plot else FigureProcess()) as figure:
+    drawing = ("alpc.plotting", "alpc.results")  # what the job unpickles and runs
+    with (nullcontext() if args.no_plot else FigureProcess(preload=drawing)) as figure:
         try:
             return _simulate(args, figure)
         except FigureError as exc:

@@ -20,6 +20,7 @@ process when :meth:`~FigureProcess.submit` is called, with the same errors.
 """
 from __future__ import annotations
 
+import importlib
 import os
 import pickle
 import signal
@@ -41,13 +42,14 @@ def _fork_pays() -> bool:
 
 
 class FigureProcess:
-    """A child process that imports matplotlib now and runs one drawing job later.
+    """A child process that imports matplotlib (and the modules named in ``preload``) now and
+    runs one drawing job later.
 
     ``submit(function, *args, name=..., **kwargs)`` hands it the job; ``wait()`` blocks until
     the job is done (raises FigureError if it failed); ``close()`` (also on leaving a ``with``
     block) ends the child whatever its state. ``forked`` says whether a child runs the job."""
 
-    def __init__(self, fork: bool | None = None):
+    def __init__(self, fork: bool | None = None, preload: tuple[str, ...] = ()):
         self.pid, self.job_fd, self.reply_fd, self.forked = None, None, None, False
         self.writer, self.pending, self.name = None, None, "the figure"
         if not (_fork_pays() if fork is None else fork):
@@ -63,7 +65,7 @@ class FigureProcess:
         if pid == 0:  # the child: never returns
             os.close(job_write)
             os.close(reply_read)
-            _child(job_read, reply_write)
+            _child(job_read, reply_write, preload)
         os.close(job_read)
         os.close(reply_write)
         self.pid, self.job_fd, self.reply_fd, self.forked = pid, job_write, reply_read, True
@@ -153,7 +155,7 @@ def _run(function, args, kwargs) -> str:
     return ""
 
 
-def _child(job_fd: int, reply_fd: int) -> None:
+def _child(job_fd: int, reply_fd: int, preload: tuple[str, ...]) -> None:
     """The forked child's whole life: import matplotlib, read one job, run it, reply, exit."""
     code = 1
     try:
@@ -163,8 +165,10 @@ def _child(job_fd: int, reply_fd: int) -> None:
             from alpc.io.figures import pyplot
 
             pyplot()  # the point of the child: matplotlib is imported while the parent works
+            for module in preload:  # and what the job will need, before it comes
+                importlib.import_module(module)
         except Exception as exc:  # reported as the job's failure, once there is a job
-            failure = f"matplotlib could not be loaded: {type(exc).__name__}: {exc}"
+            failure = f"the drawing modules could not be loaded: {type(exc).__name__}: {exc}"
         data = _read_all(job_fd)
         if data:  # no job (the parent closed the pipe without one): nothing to do
             if not failure:
