@@ -164,5 +164,5 @@ def test_ctrl_c_while_the_child_draws_exits_130_and_leaves_nothing(whole_group, 
     assert proc.returncode == 130, err
     assert "Traceback" not in err and err.strip().splitlines() == ["alpc: interrupted; nothing was written"], err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["drawing.pid"]
-    with pytest.raises(ProcessLookupError):
+    with pytest.raises(ProcessLookupError, match="No such process"):
         os.kill(child, 0)

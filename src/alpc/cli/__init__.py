@@ -1,6 +1,7 @@
 """The ``alpc`` command: a thin shell over the Python API, one module per command group.
 
-Exit codes: 0 success; 2 bad input (parameters, scenario, files), with one line on stderr and
+Exit codes: 0 success; 2 bad input (parameters, scenario, files) or a figure that could not be
+drawn, with one line on stderr and
 nothing written; 3 solver failure, with the time, valve mode and advice, and nothing written;
 130 interrupted (Ctrl-C), with nothing half-written.
 
