@@ -1,9 +1,8 @@
 """The ``alpc`` command: a thin shell over the Python API, one module per command group.
 
 Exit codes: 0 success; 2 bad input (parameters, scenario, files) or a figure that could not be
-drawn, with one line on stderr and
-nothing written; 3 solver failure, with the time, valve mode and advice, and nothing written;
-130 interrupted (Ctrl-C), with nothing half-written.
+drawn, with one line on stderr and nothing written; 3 solver failure, with the time, valve mode
+and advice, and nothing written; 130 interrupted (Ctrl-C), with nothing half-written.
 
 Each command module has ``register(subparsers)`` and imports nothing heavy at module level, so
 building the parser (``alpc --help``) costs no numba, pint or pandas.
