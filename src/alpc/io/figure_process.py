@@ -25,14 +25,18 @@ import os
 import pickle
 import signal
 import sys
+import warnings
 
 from alpc.errors import FigureError
 
 
 def _fork_pays() -> bool:
-    """Fork only on Linux (elsewhere matplotlib's GUI frameworks may not survive a fork) and with
-    a second core to run on."""
-    if not sys.platform.startswith("linux") or not hasattr(os, "fork"):
+    """Fork only on Linux (elsewhere matplotlib's GUI frameworks may not survive a fork), with a
+    second core to run on, and from a process without other Python threads (one of them could
+    hold a lock the child needs; the command line forks before it starts any)."""
+    import threading
+
+    if not sys.platform.startswith("linux") or not hasattr(os, "fork") or threading.active_count() > 1:
         return False
     try:
         cores = len(os.sched_getaffinity(0))
@@ -61,7 +65,11 @@ class FigureProcess:
                 stream.flush()
             except (AttributeError, OSError, ValueError):
                 pass
-        pid = os.fork()
+        # Python 3.12+ warns of threads by counting the OS's, numpy's BLAS pool included, which
+        # holds no lock the child needs (no other Python thread runs: see _fork_pays)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", "This process .* is multi-threaded", DeprecationWarning)
+            pid = os.fork()
         if pid == 0:  # the child: never returns
             os.close(job_write)
             os.close(reply_read)
