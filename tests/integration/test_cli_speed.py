@@ -81,8 +81,13 @@ def _broken_figure(result, path, **kwargs):
     raise ValueError("the figure broke\non two lines")
 
 
+TEST_PROCESS = os.getpid()
+
+
 def _killed_figure(result, path, **kwargs):
     Path(path).write_bytes(b"half a PNG")
+    if os.getpid() == TEST_PROCESS:  # never kill the test run itself
+        raise AssertionError("the figure was drawn in the test's own process, not in a child")
     os.kill(os.getpid(), signal.SIGKILL)
 
 
@@ -91,8 +96,10 @@ def _killed_figure(result, path, **kwargs):
 def test_a_failed_figure_gives_one_line_exit_2_and_nothing_written(job, says, tmp_path, capsys, monkeypatch):
     """The figure's process raises, or dies, after writing part of overview.png: ``alpc simulate``
     exits 2 with one stderr line naming overview.png, what happened and --no-plot, no traceback,
-    and neither the output folder nor its staging folder remains."""
+    and neither the output folder nor its staging folder remains. (The child is forced: the
+    command forks only from a process without other Python threads, and a test run may have some.)"""
     monkeypatch.setattr("alpc.recording.plot_overview", job)  # the child is a fork: it has the patch
+    monkeypatch.setattr("alpc.io.figure_process._fork_pays", lambda: True)
     code = cli.main(["simulate", "--duration", "2s", "--out", str(tmp_path / "run")])
     err = capsys.readouterr().err
     assert code == 2, err
@@ -166,3 +173,23 @@ def test_ctrl_c_while_the_child_draws_exits_130_and_leaves_nothing(whole_group, 
     assert sorted(p.name for p in tmp_path.iterdir()) == ["drawing.pid"]
     with pytest.raises(ProcessLookupError, match="No such process"):
         os.kill(child, 0)
+
+
+def test_no_fork_from_a_process_with_other_python_threads():
+    """The automatic choice forks only without other Python threads (one might hold a lock the
+    child needs): with a thread alive, FigureProcess() draws in this process; without, on Linux
+    with two cores, it forks."""
+    import threading
+
+    release = threading.Event()
+    thread = threading.Thread(target=release.wait)
+    thread.start()
+    try:
+        with FigureProcess() as figure:
+            assert not figure.forked
+    finally:
+        release.set()
+        thread.join()
+    if threading.active_count() == 1 and sys.platform.startswith("linux") and len(os.sched_getaffinity(0)) > 1:
+        with FigureProcess() as figure:
+            assert figure.forked
