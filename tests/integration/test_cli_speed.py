@@ -193,3 +193,21 @@ def test_no_fork_from_a_process_with_other_python_threads():
     if threading.active_count() == 1 and sys.platform.startswith("linux") and len(os.sched_getaffinity(0)) > 1:
         with FigureProcess() as figure:
             assert figure.forked
+
+
+def test_simulate_run_as_the_program_freezes_the_collector_before_shutdown(tmp_path):
+    """cli.main: run as the program (no argv), ``alpc simulate`` leaves with the collector frozen
+    (gc.get_freeze_count() > 0 in an atexit hook, which runs after main), so the shutdown does
+    not walk numba's objects; called with argv (the Python API, tests) or for another command,
+    the collector is left as it was."""
+    hook = "import atexit, gc, sys; atexit.register(lambda: print('frozen:', gc.get_freeze_count() > 0)); "
+    cases = {"program": "sys.argv = ['alpc', 'simulate', '--duration', '1s', '--no-plot', '--out', {out!r}]; "
+                        "from alpc.cli import main; main()",
+             "api": "from alpc.cli import main; main(['simulate', '--duration', '1s', '--no-plot', '--out', {out!r}])",
+             "other": "sys.argv = ['alpc', 'params', 'show']; from alpc.cli import main; main()"}
+    seen = {}
+    for name, code in cases.items():
+        done = _python(hook + code.format(out=str(tmp_path / name)))
+        assert done.returncode == 0, done.stderr
+        seen[name] = done.stdout.strip().splitlines()[-1]
+    assert seen == {"program": "frozen: True", "api": "frozen: False", "other": "frozen: False"}

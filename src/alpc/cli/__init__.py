@@ -102,6 +102,14 @@ def main(argv=None) -> int:
             signal.signal(signal.SIGINT, signal.SIG_IGN if interrupted else previous)
             sys.unraisablehook = previous_hook
         outputs.clear_interrupt()
+        if argv is None and args.command == "simulate":
+            # run as the program, which ends now: spare its shutdown the collector's passes over
+            # every object numba made (0.1-0.2 s of a 1 s command; the OS takes the memory back).
+            # Only for simulate, whose files are all closed and renamed into place by now, so no
+            # finaliser of cyclic garbage (which frozen objects no longer get) has anything to do
+            import gc
+
+            gc.freeze()
 
 
 if __name__ == "__main__":  # pragma: no cover
