@@ -71,6 +71,27 @@ def test_toml_round_trip(paper, tmp_path):
             assert back[name] == value, name
 
 
+@pytest.mark.parametrize("name", builtin_set_names())
+def test_every_builtin_set_round_trips_through_to_toml(name, tmp_path):
+    """Oracle: identity of a write/read round trip. Every built-in set (the city car's notes span
+    several lines) and a source text with quotes, a tab, a backslash and control characters write a
+    file that loads back with the same values (exactly) and the same source text. Failed before:
+    a multi-line note was written into a one-line TOML string, so `alpc optimize` on the city car
+    wrote a chosen.toml that no command could read."""
+    pset = load_parameter_set(name)
+    path = tmp_path / f"{name}.toml"
+    path.write_text(pset.to_toml(), encoding="utf-8")
+    back = load_parameter_set(path)
+    assert dict(back.values) == dict(pset.values)
+    assert back.source.get("notes") == pset.source.get("notes")
+    from alpc.parameters import ParameterSet
+
+    odd = 'line 1\nline "2"\ttab \\ back\x01\x7f é'
+    tricky = ParameterSet(pset.name, pset.values, pset.origins, {**pset.source, "title": odd}, pset.provenance)
+    path.write_text(tricky.to_toml(), encoding="utf-8")
+    assert load_parameter_set(path).source["title"] == odd
+
+
 def test_user_file_extends_and_units(tmp_path):
     path = tmp_path / "mine.toml"
     path.write_text('[source]\nextends = "paper"\nname = "mine"\n[converter]\nstroke = "1.1 m"\n'

@@ -7,6 +7,7 @@ whole every time it is made, so no invalid set can exist.
 from __future__ import annotations
 
 import difflib
+import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -246,8 +247,9 @@ def _toml_value(value) -> str:
         return "true" if value else "false"
     if isinstance(value, (int, float)):
         return repr(value)
-    escaped = str(value).replace("\\", "\\\\").replace('"', '\\"')
-    return f'"{escaped}"'
+    # A TOML basic string is a JSON string for these purposes (\n, \t, \", \\, \uXXXX escapes); a
+    # multi-line note (the city-car set's sizing rule) must not break the file. DEL is escaped too.
+    return json.dumps(str(value), ensure_ascii=False).replace("\x7f", "\\u007f")
 
 
 def _validate(pset: ParameterSet) -> None:
