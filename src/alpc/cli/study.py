@@ -20,6 +20,11 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://HOST:PORT")
     p.add_argument("--dask-local", type=int, default=None, metavar="N", help="start a local Dask cluster of N workers")
+    p.add_argument("--drive", metavar="CYCLE", help="drive each design in the car instead: a shipped cycle "
+                                                    "(alpc cycles list), a CSV file or constant:SPEED:DURATION "
+                                                    "(docs/drive.md#studies)")
+    p.add_argument("--repeat", default=None, help="with --drive: N cycles, or until-empty (range; default 1)")
+    p.add_argument("--params", default=None, help="with --drive: the car's parameter set (default city-car)")
     p.add_argument("--out", default="alpc-study", help="output folder (default alpc-study); a used one needs --force")
     add_force_option(p)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -27,6 +32,14 @@ def register(sub) -> None:
 
 
 def _cmd_study(args) -> int:
+    if args.drive is not None:
+        return _cmd_drive_study(args)
+    for option in ("repeat", "params"):
+        if getattr(args, option) is not None:
+            from alpc.errors import ScenarioError
+
+            raise ScenarioError(f"--{option} goes with --drive (a study driven in the car); the paper's "
+                                f"studies run the 'paper' set on its test bench")
     from alpc.errors import ScenarioError
     from alpc.io.outputs import staged_output, write_json
     from alpc.studies.paper import STUDIES, STUDY_DURATION, parse_values, run_study
@@ -55,5 +68,46 @@ def _cmd_study(args) -> int:
         write_json(stage / "verdicts.json", [v.__dict__ for v in verdicts])
     for v in verdicts:
         print(f"{v.status:>18}: {v.claim}")
+    print(f"wrote {Path(args.out) / 'report.md'}, report.html and per-study tables and figures")
+    return 0
+
+
+def _cmd_drive_study(args) -> int:
+    """``alpc study KEY --drive CYCLE``: each value of the study is one drive of the car."""
+    import sys
+
+    from alpc.errors import ScenarioError
+    from alpc.io.outputs import staged_output
+    from alpc.io.report import write_report
+    from alpc.parameters import load_parameter_set
+    from alpc.studies.drive_study import DRIVE_STUDIES, check_drive_study, drive_report_blocks
+    from alpc.studies.paper import STUDIES, parse_values, run_study
+    from alpc.studies.paper_report import write_study_tables
+    from alpc.vehicle.scenario import parse_drive_table
+
+    if args.duration is not None:
+        raise ScenarioError("--duration does not apply with --drive: a drive runs whole cycles (use --repeat)")
+    if args.which == "paper" and args.values:
+        raise ScenarioError("--values goes with one study (alpc study stroke --drive nedc --values 500mm:1500mm:6), "
+                            "not with 'paper'")
+    keys = list(DRIVE_STUDIES) if args.which == "paper" else [args.which]
+    for key in keys:
+        check_drive_study(key)
+    table = {"cycle": args.drive, "repeat": args.repeat if args.repeat is not None else 1}
+    scenario = parse_drive_table(table, "--drive")  # checked before any run
+    base = load_parameter_set(args.params or "city-car")
+    values = {k: parse_values(STUDIES[k], args.values, base) if args.values else None for k in keys}
+    command = "alpc " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["study"] else f"alpc study {args.which}"
+    with staged_output(args.out, force=args.force) as stage:  # refuses a used folder before any run
+        results = {key: run_study(key, values=values[key], fine=not args.no_fine, base=base, workers=args.workers,
+                                  scheduler=args.scheduler, dask_local=args.dask_local, progress=not args.quiet,
+                                  scenario=scenario) for key in keys}
+        for key, res in results.items():
+            write_study_tables(res, stage / f"study_{key}")
+        write_report(drive_report_blocks(results, base.label, command), stage, "report",
+                     "alpc: the paper's studies driven in the car")
+    for key, res in results.items():
+        ok = int((res.table["status"] == "ok").sum())
+        print(f"{res.study.title}: {ok} of {len(res.table)} drives of {scenario.cycle} x {scenario.repeat} done")
     print(f"wrote {Path(args.out) / 'report.md'}, report.html and per-study tables and figures")
     return 0

@@ -1,7 +1,10 @@
 """Tables, figures and the report of an optimisation (docs/optimisation.md): the front (2-D or
 pairwise) with the base and the paper's designs, parallel coordinates of the front, hypervolume
-convergence, and the chosen design's torque and speed beside the base design's. For the built-in
-``paper`` problem the report also answers the paper's four choices with numbers from the run.
+convergence, and the chosen design's torque and speed beside the base design's (for a drive
+scenario, the command that drives it). For the built-in ``paper`` problem the report also answers
+the paper's four choices with numbers from the run. Metric units and columns come from the spec
+(``spec.units``, ``spec.column``), so a drive's ``Wh_per_km [Wh/km]`` is handled like
+``torque_mean [N m]``.
 """
 from __future__ import annotations
 
@@ -10,14 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from alpc.analysis.design_metrics import METRIC_UNITS, column_name
+from alpc.analysis.design_metrics import column_name
 from alpc.io.report import fmt
 from alpc.studies.optimize import REFERENCE, normalise, objective_matrix, one_at_a_time_labels
 from alpc.studies.runner import parameter_column
+from alpc.studies.spec import is_drive, scenario_text
 
 
-def _label(metric: str) -> str:
-    return f"{metric} [{METRIC_UNITS[metric]}]"
+def _label(spec, metric: str) -> str:
+    return spec.column(metric)
 
 
 def sweep_columns(frame) -> list[str]:
@@ -36,8 +40,9 @@ def write_tables(stage: Path, outcome) -> None:
     outcome.convergence.to_csv(stage / "convergence.csv", index=False)
 
 
-def _values(frame, objectives):
-    return objective_matrix({o.metric: frame[column_name(o.metric)].to_numpy(float) for o in objectives}, objectives)
+def _values(spec, frame):
+    return objective_matrix({o.metric: frame[spec.column(o.metric)].to_numpy(float) for o in spec.objectives},
+                            spec.objectives)
 
 
 def plot_front(spec, outcome, references):
@@ -57,7 +62,7 @@ def plot_front(spec, outcome, references):
     chosen = table.iloc[[outcome.chosen]]
     ref_ok = references[references["status"] == "ok"] if references is not None else None
     for ax, (i, j) in zip(axes.flat, pairs):
-        xi, yj = column_name(objectives[i].metric), column_name(objectives[j].metric)
+        xi, yj = spec.column(objectives[i].metric), spec.column(objectives[j].metric)
         ax.plot(ok[xi], ok[yj], ".", color="0.75", ms=4, label="feasible designs")
         ax.plot(front[xi], front[yj], "o", color="tab:blue", ms=5, label="Pareto front")
         ax.plot(chosen[xi], chosen[yj], "*", color="tab:orange", ms=16, mec="k", label="chosen (knee)")
@@ -67,8 +72,8 @@ def plot_front(spec, outcome, references):
             ax.plot(base[xi], base[yj], "s", color="tab:red", ms=9, mec="k", label="base design")
             if len(paper):
                 ax.plot(paper[xi], paper[yj], "^", color="tab:green", ms=7, mec="k", label="paper's designs")
-        ax.set_xlabel(f"{_label(objectives[i].metric)} ({objectives[i].direction})")
-        ax.set_ylabel(f"{_label(objectives[j].metric)} ({objectives[j].direction})")
+        ax.set_xlabel(f"{_label(spec, objectives[i].metric)} ({objectives[i].direction})")
+        ax.set_ylabel(f"{_label(spec, objectives[j].metric)} ({objectives[j].direction})")
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(pairs):]:
         ax.axis("off")
@@ -181,19 +186,31 @@ def _quantity(name: str, value: float) -> str:
     return format_quantity(float(value), SPECS_BY_NAME[name]) if math.isfinite(value) else "-"
 
 
+def rerun_command(scenario) -> str:
+    """How a user runs the chosen design again, in the scenario the optimiser used."""
+    if is_drive(scenario):
+        return f"alpc drive --params chosen.toml --cycle {scenario.cycle} --repeat {scenario.repeat}"
+    return "alpc simulate --params chosen.toml"
+
+
+def _references_title(references) -> str:
+    """"Base and paper's designs", or "The base design" when the base is not the paper's set."""
+    return "The base design" if references is None or len(references) == 1 else "Base and paper's designs"
+
+
 def references_block(spec, outcome, references):
     """A table of the base and paper's designs: their objectives and how many front designs dominate them."""
     if references is None:
         return []
     front_F = outcome.F[outcome.front]
-    F = _values(references, spec.objectives)
-    headers = ["design"] + [_label(o.metric) for o in spec.objectives] + ["front designs dominating it", "status"]
+    F = _values(spec, references)
+    headers = ["design"] + [_label(spec, o.metric) for o in spec.objectives] + ["front designs dominating it", "status"]
     rows = []
     for k, (_, row) in enumerate(references.iterrows()):
         dominated = _dominated_by(front_F, F[k]) if row["status"] == "ok" else None
-        rows.append([row["label"]] + [row[column_name(o.metric)] for o in spec.objectives]
+        rows.append([row["label"]] + [row[spec.column(o.metric)] for o in spec.objectives]
                     + [_shown(dominated), row["status"]])
-    return [("h2", "Base and paper's designs against the front"), ("table", headers, rows),
+    return [("h2", f"{_references_title(references)} against the front"), ("table", headers, rows),
             ("p", "0 front designs dominating it means the design is itself on (or beside) the front: no searched "
                   "design is at least as good on every objective and better on one.")]
 
@@ -214,7 +231,7 @@ def paper_answers(spec, outcome, references) -> list:
     def reference_dominated(label):
         if label not in ref.index or ref.loc[label, "status"] != "ok":
             return None
-        return _dominated_by(front_F, _values(ref.loc[[label]], spec.objectives)[0])
+        return _dominated_by(front_F, _values(spec, ref.loc[[label]])[0])
 
     n = front[col["n"]].to_numpy(float)
     base_dom = reference_dominated("base")
@@ -297,13 +314,13 @@ def report_blocks(spec, outcome, references, curves, command: str, paper: bool =
     table = outcome.evaluations
     chosen = table.iloc[outcome.chosen]
     failed = int((table["status"] != "ok").sum())
-    objectives = ", ".join(f"{o.direction} {o.metric} [{METRIC_UNITS[o.metric]}]" for o in spec.objectives)
+    objectives = ", ".join(f"{o.direction} {spec.column(o.metric)}" for o in spec.objectives)
     constraints = "; ".join(f"{c.metric} {c.text}" for c in spec.constraints) or "none"
     last = outcome.convergence.iloc[-1]
     blocks = [("h1", f"alpc optimize: {spec.origin}"),
               ("p", f"alpc {__version__}; `{command}`. Method {spec.method} (pymoo), population {spec.population}, "
                     f"{spec.generations} generations, seed {spec.seed}; base set '{spec.base.name}', "
-                    f"{spec.scenario.duration:g} s simulated per design. Objectives: {objectives}. Constraints: "
+                    f"{scenario_text(spec.scenario)} per design. Objectives: {objectives}. Constraints: "
                     f"{constraints}."),
               ("p", f"{len(table)} designs evaluated, {int(table['feasible'].sum())} feasible, {failed} failed to "
                     f"simulate (kept in evaluations.csv as infeasible); {len(outcome.front)} on the Pareto front."),
@@ -314,13 +331,13 @@ def report_blocks(spec, outcome, references, curves, command: str, paper: bool =
               ("table", ["quantity", "chosen", "base"],
                [[r.name, _quantity(r.name, chosen[parameter_column(r.name)]), spec.base.quantity_text(r.name)]
                 for r in spec.parameters]
-               + ([[_label(o.metric), chosen[column_name(o.metric)],
-                    references.iloc[0][column_name(o.metric)]] for o in spec.objectives] if references is not None else [])),
-              ("p", "chosen.toml holds it as a parameter file: alpc simulate --params chosen.toml.")]
+               + ([[_label(spec, o.metric), chosen[spec.column(o.metric)],
+                    references.iloc[0][spec.column(o.metric)]] for o in spec.objectives] if references is not None else [])),
+              ("p", f"chosen.toml holds it as a parameter file: {rerun_command(spec.scenario)}.")]
     if paper:
         blocks += paper_answers(spec, outcome, references)
     blocks += references_block(spec, outcome, references)
-    blocks.append(("img", "figures/front.png", "The Pareto front with the base and paper's designs",
+    blocks.append(("img", "figures/front.png", f"The Pareto front with {_references_title(references)[0].lower()}{_references_title(references)[1:]}",
                    figure_png(plot_front(spec, outcome, references))))
     if len(spec.objectives) > 1:
         blocks.append(("img", "figures/parallel.png", "Parallel coordinates of the front",
@@ -330,9 +347,9 @@ def report_blocks(spec, outcome, references, curves, command: str, paper: bool =
         blocks.append(("img", "figures/chosen_vs_base.png", "Torque and speed of the chosen and the base design",
                        figure_png(plot_curves(*curves))))
     front = table.iloc[outcome.front]
-    headers = ["design"] + [r.name for r in spec.parameters] + [_label(o.metric) for o in spec.objectives]
+    headers = ["design"] + [r.name for r in spec.parameters] + [_label(spec, o.metric) for o in spec.objectives]
     rows = [[row["design_id"]] + [_quantity(r.name, row[parameter_column(r.name)]) for r in spec.parameters]
-            + [row[column_name(o.metric)] for o in spec.objectives] for _, row in front.iterrows()]
+            + [row[spec.column(o.metric)] for o in spec.objectives] for _, row in front.iterrows()]
     blocks += [("h2", "The front (pareto.csv)"), ("table", headers, rows)]
     if failed:
         first = table[table["status"] != "ok"].iloc[0]
@@ -355,11 +372,12 @@ def optimise_to_folder(spec, out_dir, command: str, resume: bool = False, worker
         evaluator = ModelEvaluator(spec, out_dir, resume=resume, workers=workers, scheduler=scheduler,
                                    dask_local=dask_local, progress=progress)
         evaluator.check_out()
-        outcome = optimise(Problem.from_spec(spec), evaluator, metric_column=column_name)
+        outcome = optimise(Problem.from_spec(spec), evaluator, metric_column=spec.column)
         executor = dict(workers=workers, scheduler=scheduler, dask_local=dask_local)
         references = evaluate_references(spec, out_dir, resume, executor, progress)
     chosen = chosen_parameter_set(spec, outcome, command)
-    curves = (simulate(chosen, spec.scenario), simulate(spec.base, spec.scenario))
+    # A drive's trace is drawn by alpc drive (the report gives the command); the convertor's curves here.
+    curves = None if is_drive(spec.scenario) else (simulate(chosen, spec.scenario), simulate(spec.base, spec.scenario))
     outcome.attrs.update(resumed=evaluator.resumed, seconds=evaluator.seconds)
     with staged_output(out_dir, into_store=True) as stage:
         write_tables(stage, outcome)
@@ -371,9 +389,10 @@ def optimise_to_folder(spec, out_dir, command: str, resume: bool = False, worker
             "generations": spec.generations, "seed": spec.seed, "evaluations": len(outcome.evaluations),
             "feasible": int(outcome.feasible.sum()), "failed": int((outcome.evaluations["status"] != "ok").sum()),
             "front_size": len(outcome.front), "chosen_design": row["design_id"],
-            "objectives": [{"metric": o.metric, "direction": o.direction, "unit": METRIC_UNITS[o.metric]}
+            "objectives": [{"metric": o.metric, "direction": o.direction, "unit": spec.units[o.metric]}
                            for o in spec.objectives],
             "constraints": [{"metric": c.metric, "bound": c.text} for c in spec.constraints],
+            "scenario": spec.scenario.to_dict(),
             "hypervolume": {"final": float(outcome.convergence["hypervolume"].iloc[-1]),
                             "reference_point": [REFERENCE] * len(spec.objectives),
                             "space": "objectives minimised (max negated), 0 = ideal and 1 = nadir of the final front",

@@ -3,7 +3,9 @@
 The file is written like a sweep spec (docs/sweeps.md): ``[optimize]`` (method, base, population,
 generations, seed), ``[scenario]``, ``[parameters]`` (min/max ranges, ``scale = "log"``, parsed by
 :func:`alpc.studies.spec.parse_range`), ``[objectives]`` (design-metric name = "min" or "max") and
-an optional ``[constraints]`` (metric name = "<= 8 MPa", a quantity in the metric's unit). Every
+an optional ``[constraints]`` (metric name = "<= 8 MPa", a quantity in the metric's unit). A
+``[drive]`` table in place of ``[scenario]`` makes every design a drive of the car, and its metrics
+(``range_km``, ``Wh_per_km``, ...) the ones to optimise (docs/drive.md#optimising-a-car). Every
 mistake is found here, before any run (docs/optimisation.md).
 """
 from __future__ import annotations
@@ -18,12 +20,12 @@ from alpc.errors import ScenarioError
 from alpc.io.files import read_config
 from alpc.parameters import ParameterSet
 from alpc.simulation import Scenario
-from alpc.studies.spec import (ParameterRange, _flatten, _integer, _load_base, parse_range, parse_scenario,
-                               settings_table)
+from alpc.studies.spec import (ParameterRange, _flatten, _integer, _load_base, metric_units, parse_range,
+                               parse_run_scenario, settings_table)
 
 METHODS = ("nsga2", "nsga3", "ga", "auto")
 DIRECTIONS = ("min", "max")
-_TABLES = ("optimize", "scenario", "parameters", "objectives", "constraints")
+_TABLES = ("optimize", "scenario", "drive", "parameters", "objectives", "constraints")
 _OPTIMIZE_KEYS = ("method", "base", "population", "generations", "seed")
 _CONSTRAINT = re.compile(r"^\s*(<=|>=)\s*(.+?)\s*$")
 
@@ -54,41 +56,56 @@ class OptimizeSpec:
     method: str  # the algorithm used: nsga2, nsga3 or ga (resolved from "auto"/the objective count)
     base: ParameterSet
     parameters: tuple[ParameterRange, ...]
-    scenario: Scenario
+    scenario: Scenario  # or a drive scenario (alpc.vehicle.scenario.DriveScenario)
     objectives: tuple[Objective, ...]
     constraints: tuple[Constraint, ...] = ()
     population: int = 40
     generations: int = 25
     seed: int = 1
 
+    @property
+    def units(self) -> dict[str, str]:
+        """{metric: table unit} of the scenario's metrics (the convertor's or the car's)."""
+        return metric_units(self.scenario)
 
-def suggest_metric(name: str) -> str:
-    close = difflib.get_close_matches(name, list(METRIC_UNITS), n=3, cutoff=0.5)
-    return f"; did you mean {', '.join(close)}?" if close else "; the metric names are listed in docs/sweeps.md"
+    def column(self, metric: str) -> str:
+        """The sweep-table header of ``metric``: ``torque_mean [N m]``, ``Wh_per_km [Wh/km]``."""
+        return f"{metric} [{self.units[metric]}]"
 
 
-def check_metric(name, where: str) -> str:
-    """``name`` must be a design metric of the sweep table (without its unit)."""
-    if not isinstance(name, str) or name not in METRIC_UNITS:
-        raise ScenarioError(f"{where}: unknown metric {name!r}{suggest_metric(str(name))}")
+def suggest_metric(name: str, units=METRIC_UNITS) -> str:
+    close = difflib.get_close_matches(name, list(units), n=3, cutoff=0.5)
+    if close:
+        return f"; did you mean {', '.join(close)}?"
+    if units is METRIC_UNITS:
+        return "; the metric names are listed in docs/sweeps.md"
+    return f"; this scenario's metrics are {', '.join(units)}"
+
+
+def check_metric(name, where: str, units=METRIC_UNITS) -> str:
+    """``name`` must be a metric of the table (without its unit): a design metric of the convertor,
+    or one of ``units`` (the scenario's own, e.g. a drive's)."""
+    if not isinstance(name, str) or name not in units:
+        raise ScenarioError(f"{where}: unknown metric {name!r}{suggest_metric(str(name), units)}")
     return name
 
 
-def parse_objectives(table, origin: str) -> tuple[Objective, ...]:
+def parse_objectives(table, origin: str, units=METRIC_UNITS) -> tuple[Objective, ...]:
     if not isinstance(table, dict) or not table:
-        raise ScenarioError(f"{origin} has no [objectives]; write e.g. torque_mean = \"max\"")
+        example = next(iter(units))
+        raise ScenarioError(f"{origin} has no [objectives]; write e.g. {example} = \"max\"")
     out = []
     for name, direction in table.items():
-        check_metric(name, f"{origin} [objectives]")
+        check_metric(name, f"{origin} [objectives]", units)
         if direction not in DIRECTIONS:
             raise ScenarioError(f"{origin} [objectives] {name} = {direction!r} must be \"min\" or \"max\"")
         out.append(Objective(name, direction))
     return tuple(out)
 
 
-def parse_bound(metric: str, text, where: str) -> tuple[str, float]:
-    """``"<= 8 MPa"`` -> ("<=", 8.0) in the metric's unit ``METRIC_UNITS[metric]``."""
-    unit = METRIC_UNITS[metric]
+def parse_bound(metric: str, text, where: str, units=METRIC_UNITS) -> tuple[str, float]:
+    """``"<= 8 MPa"`` -> ("<=", 8.0) in the metric's table unit ``units[metric]``."""
+    unit = units[metric]
     match = _CONSTRAINT.match(text) if isinstance(text, str) else None
     example = f"\"<= 8 {unit}\"" if unit != "-" else "\"<= 0.5\""
     if not match:
@@ -113,7 +130,7 @@ def parse_bound(metric: str, text, where: str) -> tuple[str, float]:
                             f"write it as {example}") from None
 
 
-def parse_constraints(table, origin: str) -> tuple[Constraint, ...]:
+def parse_constraints(table, origin: str, units=METRIC_UNITS) -> tuple[Constraint, ...]:
     if table is None:
         return ()
     if not isinstance(table, dict):
@@ -121,8 +138,8 @@ def parse_constraints(table, origin: str) -> tuple[Constraint, ...]:
     out = []
     for name, text in table.items():
         where = f"{origin} [constraints] {name}"
-        check_metric(name, f"{origin} [constraints]")
-        operator, bound = parse_bound(name, text, where)
+        check_metric(name, f"{origin} [constraints]", units)
+        operator, bound = parse_bound(name, text, where, units)
         out.append(Constraint(name, operator, bound, text.strip()))
     return tuple(out)
 
@@ -155,14 +172,16 @@ def resolve_method(method, n_objectives: int, where: str) -> str:
 
 
 def parse_optimize_spec(data: dict, origin: str = "optimize spec", folder: Path | str = ".",
-                        duration: float | None = None) -> OptimizeSpec:
-    """An optimisation spec read from TOML -> :class:`OptimizeSpec` (``duration`` [s] overrides)."""
+                        duration: float | None = None, drive_parser=None) -> OptimizeSpec:
+    """An optimisation spec read from TOML -> :class:`OptimizeSpec` (``duration`` [s] overrides);
+    ``drive_parser`` reads a ``[drive]`` table (as in :func:`alpc.studies.spec.parse_run_scenario`)."""
     settings = settings_table(data, _TABLES, "optimize", _OPTIMIZE_KEYS, origin)
     base = _load_base(settings.get("base", "paper"), origin, Path(folder))
-    scenario = parse_scenario(data.get("scenario", {}), origin, duration)
+    scenario = parse_run_scenario(data, origin, duration, drive_parser, "alpc optimize")
+    units = metric_units(scenario)
     parameters = parse_parameters(base, data.get("parameters"), origin)
-    objectives = parse_objectives(data.get("objectives"), origin)
-    constraints = parse_constraints(data.get("constraints"), origin)
+    objectives = parse_objectives(data.get("objectives"), origin, units)
+    constraints = parse_constraints(data.get("constraints"), origin, units)
     method = resolve_method(settings.get("method", "auto"), len(objectives), f"{origin} [optimize]")
     population = _integer(settings.get("population", 40), f"{origin} [optimize] population", 4)
     generations = _integer(settings.get("generations", 25), f"{origin} [optimize] generations", 1)
@@ -172,13 +191,14 @@ def parse_optimize_spec(data: dict, origin: str = "optimize spec", folder: Path 
 
 
 def read_optimize_spec(path, duration: float | None = None, population: int | None = None,
-                       generations: int | None = None) -> OptimizeSpec:
+                       generations: int | None = None, drive_parser=None) -> OptimizeSpec:
     """Read and check an optimisation spec file (docs/optimisation.md); ``duration`` [s],
-    ``population`` and ``generations`` override the file's."""
+    ``population`` and ``generations`` override the file's; ``drive_parser`` reads ``[drive]``."""
     path = Path(path)
     data = read_config(path, f"optimize spec {path}", ScenarioError)
     _override(data, population, generations)
-    return parse_optimize_spec(data, origin=str(path), folder=path.parent, duration=duration)
+    return parse_optimize_spec(data, origin=str(path), folder=path.parent, duration=duration,
+                               drive_parser=drive_parser)
 
 
 #: ``alpc optimize paper``: the paper's four parameters over ranges wider than its studies.

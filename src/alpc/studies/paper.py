@@ -75,9 +75,9 @@ def _quantity(value: float, unit: str) -> str:
     return f"{value:g} {unit}".strip() if unit else f"{value:g}"
 
 
-def parse_values(study: StudyDefinition, text: str) -> tuple[float, ...]:
+def parse_values(study: StudyDefinition, text: str, base: ParameterSet | str = "paper") -> tuple[float, ...]:
     """``"500mm:1500mm:11"`` (start:stop:count, with units) or a comma list ``"700mm,0.9m"``
-    -> SI values, each checked against the parameter's allowed range."""
+    -> SI values, each checked against the parameter's allowed range and the rules of ``base``."""
     origin = f"--values {text}"
     parts = [p.strip() for p in text.split(":")]
     if len(parts) == 3:
@@ -95,7 +95,7 @@ def parse_values(study: StudyDefinition, text: str) -> tuple[float, ...]:
         raise ScenarioError(f"--values {text!r} must be START:STOP:COUNT or a comma-separated list")
     if not values:
         raise ScenarioError(f"--values {text!r} gives no values")
-    base = load_parameter_set("paper")
+    base = base if isinstance(base, ParameterSet) else load_parameter_set(base)
     for v in values:  # full validation, including combinations
         base.with_values({study.parameter: float(v)}, origin=origin)
     return values
@@ -153,10 +153,12 @@ def default_values(study: StudyDefinition, fine: bool = True) -> tuple[float, ..
 
 def run_study(key: str, values=None, fine: bool = True, base: ParameterSet | str = "paper",
               duration: float = STUDY_DURATION, workers=None, scheduler=None, dask_local=None,
-              progress: bool = True, curve_values=None) -> StudyResult:
+              progress: bool = True, curve_values=None, scenario=None) -> StudyResult:
     """Run study ``key`` on ``values`` (SI; default: the paper's values plus, if ``fine``, the fine
     grid). Time curves are kept for ``curve_values`` (default: the paper's values, or the given
-    values when there are at most five)."""
+    values when there are at most five). ``scenario`` replaces ``Scenario(duration)``: a drive
+    scenario (``alpc.vehicle.scenario.DriveScenario``) drives each design in the car, and its
+    table holds the drive's metrics (no time curves: ``alpc drive`` draws a drive)."""
     from alpc.studies.runner import run_designs
 
     study = STUDIES[key]
@@ -169,7 +171,10 @@ def run_study(key: str, values=None, fine: bool = True, base: ParameterSet | str
         values = unique_values(values, prefer=paper)
         if curve_values is None:
             curve_values = values if len(values) <= 5 else ()
-    scenario = Scenario(duration=duration)
+    if scenario is None:
+        scenario = Scenario(duration=duration)
+    elif hasattr(scenario, "evaluate"):
+        curve_values = ()
     table = run_designs(base, [{study.parameter: v} for v in values], scenario=scenario, workers=workers,
                         scheduler=scheduler, dask_local=dask_local, progress=progress)
     curves = {v: simulate(base.with_values({study.parameter: v}), scenario) for v in curve_values}

@@ -31,11 +31,12 @@ from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence
 
 from alpc.version import __version__
-from alpc.analysis.design_metrics import METRICS, design_metrics
+from alpc.analysis.design_metrics import design_metrics
 from alpc.errors import ParameterError, ScenarioError, SolverError, WorkerDiedError
 from alpc.parameters import SPECS_BY_NAME, ParameterSet, check_value, load_parameter_set
 from alpc.parameters.units import format_quantity
 from alpc.simulation import Scenario, simulate
+from alpc.studies.spec import metrics_of  # noqa: F401  (re-exported: the runner's columns)
 
 RESULT_COLUMNS = ("status", "message", "wall_s")
 _WARM = False
@@ -139,12 +140,6 @@ def warm_up() -> None:
     if not _WARM:
         simulate("paper", Scenario(duration=0.1))
         _WARM = True
-
-
-def metrics_of(scenario) -> tuple:
-    """The metric columns of a scenario: the design metrics of the convertor, or the scenario's
-    own (a drive scenario, ``alpc.vehicle.scenario``, brings ``metrics`` and ``evaluate``)."""
-    return getattr(scenario, "metrics", None) or tuple((m.name, m.unit, m.meaning) for m in METRICS)
 
 
 def evaluate_design(task: DesignTask) -> dict[str, Any]:

@@ -7,6 +7,9 @@ runs: a Sobol' sample with any failed or undefined (NaN) value is not analysed; 
 counted and located (:class:`SampleFailure`, exit 3). For Morris, whole trajectories holding a
 failure are dropped and the report says how many.
 
+A ``[drive]`` table in place of ``[scenario]`` makes every design a drive of the car, and the
+drive's metrics (``Wh_per_km``, ``range_km``, ...) the ones analysed.
+
 The engine (:func:`analyse_sample`, :func:`run_sensitivity`) takes any
 ``evaluate(designs) -> frame`` so the Ishigami function runs through the same code as the model.
 """
@@ -26,10 +29,11 @@ from alpc.parameters import ParameterSet
 from alpc.simulation import Scenario
 from alpc.studies.optimize import from_unit
 from alpc.studies.optimize_spec import check_metric, parse_parameters
-from alpc.studies.spec import ParameterRange, _integer, _load_base, parse_scenario, settings_table
+from alpc.studies.spec import (ParameterRange, _integer, _load_base, metric_units, parse_run_scenario,
+                               settings_table)
 
 METHODS = ("sobol", "morris")
-_TABLES = ("sensitivity", "scenario", "parameters", "metrics")
+_TABLES = ("sensitivity", "scenario", "drive", "parameters", "metrics")
 _KEYS = ("method", "base", "samples", "seed", "second_order", "levels", "resamples")
 SETTLED = 0.05  # an index has settled when it moves by at most this between N/2 and N
 
@@ -52,6 +56,15 @@ class SensitivitySpec:
     levels: int = 4
     resamples: int = 100
 
+    @property
+    def units(self) -> dict[str, str]:
+        """{metric: table unit} of the scenario's metrics (the convertor's or the car's)."""
+        return metric_units(self.scenario)
+
+    def column(self, metric: str) -> str:
+        """The sweep-table header of ``metric``: ``torque_mean [N m]``, ``Wh_per_km [Wh/km]``."""
+        return f"{metric} [{self.units[metric]}]"
+
 
 @dataclass
 class SensitivityOutcome:
@@ -65,7 +78,7 @@ class SensitivityOutcome:
 
 
 def parse_sensitivity_spec(data: dict, origin: str = "sensitivity spec", folder: Path | str = ".",
-                           duration: float | None = None) -> SensitivitySpec:
+                           duration: float | None = None, drive_parser=None) -> SensitivitySpec:
     settings = settings_table(data, _TABLES, "sensitivity", _KEYS, origin)
     where = f"{origin} [sensitivity]"
     method = settings.get("method", "sobol")
@@ -83,26 +96,28 @@ def parse_sensitivity_spec(data: dict, origin: str = "sensitivity spec", folder:
     levels = _integer(settings.get("levels", 4), f"{where} levels", 2)
     resamples = _integer(settings.get("resamples", 100), f"{where} resamples", 10)
     base = _load_base(settings.get("base", "paper"), origin, Path(folder))
-    scenario = parse_scenario(data.get("scenario", {}), origin, duration)
+    scenario = parse_run_scenario(data, origin, duration, drive_parser, "alpc sensitivity")
     parameters = parse_parameters(base, data.get("parameters"), origin)
     if len(parameters) < 2:
         raise ScenarioError(f"{origin} [parameters] has {len(parameters)} range; sensitivity needs at least two")
     table = data.get("metrics", {})
     names = table.get("names") if isinstance(table, dict) else None
     if not isinstance(names, list) or not names:
-        raise ScenarioError(f"{origin} [metrics] needs names = [\"torque_mean\", ...]")
-    metrics = tuple(check_metric(n, f"{origin} [metrics] names") for n in names)
+        raise ScenarioError(f"{origin} [metrics] needs names = [\"{next(iter(metric_units(scenario)))}\", ...]")
+    metrics = tuple(check_metric(n, f"{origin} [metrics] names", metric_units(scenario)) for n in names)
     return SensitivitySpec(origin, method, base, parameters, scenario, metrics, samples, seed, second, levels,
                            resamples)
 
 
-def read_sensitivity_spec(path, duration: float | None = None, samples: int | None = None) -> SensitivitySpec:
-    """Read and check a sensitivity spec file (docs/sensitivity.md)."""
+def read_sensitivity_spec(path, duration: float | None = None, samples: int | None = None,
+                          drive_parser=None) -> SensitivitySpec:
+    """Read and check a sensitivity spec file (docs/sensitivity.md); ``drive_parser`` reads ``[drive]``."""
     path = Path(path)
     data = read_config(path, f"sensitivity spec {path}", ScenarioError)
     if samples is not None and isinstance(data.get("sensitivity", {}), dict):
         data.setdefault("sensitivity", {})["samples"] = samples
-    return parse_sensitivity_spec(data, origin=str(path), folder=path.parent, duration=duration)
+    return parse_sensitivity_spec(data, origin=str(path), folder=path.parent, duration=duration,
+                                  drive_parser=drive_parser)
 
 
 #: ``alpc sensitivity paper``: the paper's four parameters over its own ranges.

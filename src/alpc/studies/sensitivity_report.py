@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from alpc.analysis.design_metrics import METRIC_UNITS, column_name
 from alpc.io.report import fmt
+from alpc.studies.spec import scenario_text
 
 MATTERS = 0.05  # a parameter "matters" for a metric when its total index is at least this
 
@@ -33,7 +33,7 @@ def plot_bars(spec, indices, metric: str):
         ax.set_ylabel("Sobol' index")
     else:
         ax.bar(x, rows["mu_star"], 0.5, yerr=rows["mu_star_conf"], capsize=3, label="mu*")
-        ax.set_ylabel(f"mu* [{METRIC_UNITS[metric]}]")
+        ax.set_ylabel(f"mu* [{spec.units[metric]}]")
     ax.set_xticks(x, rows["parameter"], fontsize=7)
     ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=7)
@@ -55,8 +55,8 @@ def one_at_a_time(spec, references):
             continue
         labels = [k for k in one_at_a_time_labels(spec, key) if k in ref.index]
         for m in spec.metrics:
-            values = np.array([ref.loc[k, column_name(m)] for k in labels], dtype=float)
-            base = ref.loc["base", column_name(m)]
+            values = np.array([ref.loc[k, spec.column(m)] for k in labels], dtype=float)
+            base = ref.loc["base", spec.column(m)]
             effects[(m, study.parameter)] = (float(np.ptp(values) / abs(base)) if len(values) == 3 and
                                               np.all(np.isfinite(values)) and base else math.nan)
     return effects
@@ -74,7 +74,7 @@ def report_blocks(outcome, command: str, references=None) -> list:
             else f"Morris ({spec.samples} trajectories, {spec.levels} levels, {n} runs)")
     blocks = [("h1", f"alpc sensitivity: {spec.origin}"),
               ("p", f"alpc {__version__}; `{command}`. {what}; seed {spec.seed}; base set '{spec.base.name}', "
-                    f"{spec.scenario.duration:g} s simulated per design. Parameters: "
+                    f"{scenario_text(spec.scenario)} per design. Parameters: "
                     + "; ".join(f"{r.name} in [{_quantity(r.name, r.low)}, {_quantity(r.name, r.high)}]"
                                 f"{' (log-uniform)' if r.scale == 'log' else ''}" for r in spec.parameters) + ".")]
     for note in outcome.warnings:
@@ -148,7 +148,7 @@ def sensitivity_to_folder(spec, out_dir, command: str, resume=False, workers=Non
     with shared_cluster(scheduler, dask_local, workers) as (scheduler, dask_local):
         evaluate = model_evaluator(spec, out_dir, resume, workers, scheduler, dask_local, progress)
         try:
-            outcome = run_sensitivity(spec, evaluate, column_name)
+            outcome = run_sensitivity(spec, evaluate, spec.column)
         except SampleFailure as exc:
             frame = exc.sample
             with staged_output(out_dir, into_store=True) as stage:

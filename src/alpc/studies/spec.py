@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from alpc.analysis.design_metrics import METRICS
 from alpc.errors import ParameterError, ScenarioError
 from alpc.io.files import read_config
 from alpc.parameters import SPECS_BY_NAME, ParameterSet, load_parameter_set
@@ -253,6 +254,52 @@ def _load_base(ref, origin: str, folder: Path) -> ParameterSet:
     return load_parameter_set(str(beside) if ref.endswith(".toml") and beside.exists() else ref)
 
 
+def metrics_of(scenario) -> tuple:
+    """The metric columns of a scenario as (name, unit, meaning): the design metrics of the
+    convertor, or the scenario's own (a drive scenario, ``alpc.vehicle.scenario``, brings
+    ``metrics`` and ``evaluate``)."""
+    return getattr(scenario, "metrics", None) or tuple((m.name, m.unit, m.meaning) for m in METRICS)
+
+
+def metric_units(scenario) -> dict[str, str]:
+    """{metric name: table unit} of the metrics a scenario's designs report."""
+    return {name: unit for name, unit, _ in metrics_of(scenario)}
+
+
+def is_drive(scenario) -> bool:
+    """A drive of the car (``alpc.vehicle.scenario.DriveScenario``) rather than the convertor alone."""
+    return hasattr(scenario, "cycle")
+
+
+def describe_scenario(scenario) -> str:
+    """What each design runs, for a console line: "30 s" or "drive wltc-class1 x 1"."""
+    if is_drive(scenario):
+        return f"drive {scenario.cycle} x {scenario.repeat}"
+    return f"{scenario.duration:g} s"
+
+
+def scenario_text(scenario) -> str:
+    """The same for a report: "30 s simulated" or "drive wltc-class1 x 1 driven"."""
+    return describe_scenario(scenario) + (" driven" if is_drive(scenario) else " simulated")
+
+
+def parse_run_scenario(data: dict, origin: str, duration: float | None = None, drive_parser=None,
+                       command: str = "alpc sweep"):
+    """The scenario of a spec: ``[scenario]`` (the convertor alone, ``duration`` [s] overriding
+    its duration) or ``[drive]`` (the car: ``drive_parser(table, origin)``, i.e.
+    ``alpc.vehicle.scenario.parse_drive_table``, handed in by the caller, a higher layer)."""
+    if "drive" not in data:
+        return parse_scenario(data.get("scenario", {}), origin, duration)
+    if "scenario" in data:
+        raise ScenarioError(f"{origin}: give either [scenario] (the convertor alone) or [drive] (the car), not both")
+    if duration is not None:
+        raise ScenarioError(f"--duration does not apply to {origin}: its [drive] table runs whole cycles "
+                            f"(set [drive] cycle and repeat instead)")
+    if drive_parser is None:
+        raise ScenarioError(f"{origin} has a [drive] table, which {command} cannot run here")
+    return drive_parser(data["drive"], origin)
+
+
 def parse_sweep_spec(data: dict, origin: str = "sweep spec", folder: Path | str = ".",
                      duration: float | None = None, drive_parser=None) -> SweepSpec:
     """A sweep spec already read from TOML -> :class:`SweepSpec`; ``folder`` resolves a relative
@@ -276,14 +323,7 @@ def parse_sweep_spec(data: dict, origin: str = "sweep spec", folder: Path | str 
             if key in sweep:
                 raise ScenarioError(f"{origin} [sweep] {key} is for method = \"lhs\", not {method!r}")
     base = _load_base(sweep.get("base", "paper"), origin, Path(folder))
-    if "drive" in data:
-        if "scenario" in data or duration is not None:
-            raise ScenarioError(f"{origin}: give either [scenario] (the convertor alone) or [drive] (the car), not both")
-        if drive_parser is None:
-            raise ScenarioError(f"{origin} has a [drive] table; run it with alpc sweep")
-        scenario = drive_parser(data["drive"], origin)
-    else:
-        scenario = parse_scenario(data.get("scenario", {}), origin, duration)
+    scenario = parse_run_scenario(data, origin, duration, drive_parser)
     table = data.get("parameters")
     if not isinstance(table, dict) or not table:
         raise ScenarioError(f"empty grid: {origin} has no [parameters] to sweep")
