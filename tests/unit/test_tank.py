@@ -86,3 +86,48 @@ def test_energy_derivatives_are_consistent():
     dpdT = (peng_robinson_state(rho, T + h, R, CV)[0] - peng_robinson_state(rho, T - h, R, CV)[0]) / (2 * h)
     assert dudrho == pytest.approx(-(T * dpdT - p) / rho ** 2, rel=1e-6)
     assert cv > CV  # the real gas stores more energy per kelvin at high density
+
+
+def _coolprop_exergy(mass, temperature, volume=0.175):
+    """m [(u - u_a) + p_a (v - v_a) - T_a (s - s_a)] with CoolProp's air (the oracle)."""
+    v = volume / mass
+    u, s = (CP.PropsSI(k, "D", 1.0 / v, "T", temperature, "Air") for k in ("U", "S"))
+    ua, sa, rhoa = (CP.PropsSI(k, "P", P_ATM, "T", T_A, "Air") for k in ("U", "S", "D"))
+    return mass * ((u - ua) + P_ATM * (v - 1.0 / rhoa) - T_A * (s - sa))
+
+
+def _states():
+    return [(p, T) for p in (0.5e6, 2e6, 10e6, 20e6, 30e6, 35e6) for T in (220.0, 250.0, 293.15, 320.0)]
+
+
+@pytest.mark.parametrize("pressure, temperature", _states())
+def test_closed_tank_exergy_real_gas_within_half_percent_of_coolprop(pressure, temperature):
+    """Oracle: CoolProp's u and s of air (closed-system exergy against 1 atm, 293.15 K) over
+    0.5-35 MPa, 220-320 K; Peng-Robinson's departures bring it within 0.5 % (measured: 0.25 % at
+    worst)."""
+    from alpc.vehicle.energy import tank_exergy
+
+    mass = 0.175 * CP.PropsSI("D", "P", pressure, "T", temperature, "Air")
+    real = tank_exergy(mass, temperature, 0.175, R, CV, P_ATM, T_A, True)
+    assert real == pytest.approx(_coolprop_exergy(mass, temperature), rel=0.005)
+
+
+def test_closed_tank_exergy_change_real_gas_beats_the_ideal_gas():
+    """Oracle: CoolProp. The summary reports the change of the tank's exergy over a drive, a
+    difference of two large numbers: from 30 MPa, 293 K to 28 MPa, 280 K (a cooled tank after a
+    cycle) Peng-Robinson gives it within 1 %, the ideal-gas relations are 2.6 % off (why the real
+    model is used for the real tank). At ambient the exergy is zero in both models."""
+    from alpc.vehicle.energy import tank_exergy
+
+    m0 = 0.175 * CP.PropsSI("D", "P", 30e6, "T", 293.15, "Air")
+    m1 = 0.175 * CP.PropsSI("D", "P", 28e6, "T", 280.0, "Air")
+    reference = _coolprop_exergy(m0, 293.15) - _coolprop_exergy(m1, 280.0)
+
+    def change(real):
+        return (tank_exergy(m0, 293.15, 0.175, R, CV, P_ATM, T_A, real)
+                - tank_exergy(m1, 280.0, 0.175, R, CV, P_ATM, T_A, real))
+
+    assert change(True) == pytest.approx(reference, rel=0.01)
+    assert abs(change(False) / reference - 1) > 0.02
+    ambient = 0.175 * density_from_pressure(P_ATM, T_A, R, True)
+    assert abs(tank_exergy(ambient, T_A, 0.175, R, CV, P_ATM, T_A, True)) < 1e-6

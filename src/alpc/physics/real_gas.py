@@ -9,6 +9,9 @@ Per unit mass, with the specific volume v = 1/rho [m^3/kg] shifted by ``VOLUME_S
 
 The internal energy follows from (du/dv)_T = T (dp/dT)_v - p and the heat capacity from
 c_v = c_v0 + T a alpha''(T)/(2 sqrt(2) b) ln((v_PR + (1 + sqrt 2) b)/(v_PR + (1 - sqrt 2) b)).
+The departures from the ideal gas at the same T and v, for the closed tank's exergy, follow by
+integrating from v = infinity: with L = ln((v_PR + (1 + sqrt 2) b)/(v_PR + (1 - sqrt 2) b)),
+u - u_ig = a (T alpha' - alpha) L/(2 sqrt 2 b) and s - s_ig = R ln((v_PR - b)/v) + a alpha' L/(2 sqrt 2 b).
 Air as a pseudo-pure fluid: T_c = 132.5 K, p_c = 3.786 MPa, omega = 0.035 [L]. Untranslated PR is
 up to 8 % dense at 35 MPa, 220 K against CoolProp; the shift s = 1.2e-4 m^3/kg [C, fitted to
 CoolProp over 0.1-35 MPa, 220-320 K] brings it within 1.4 %. Valid for the gas phase above
@@ -59,6 +62,32 @@ def gas_state(density, temperature, gas_constant, cv_ideal, real):
     if real > 0.5:
         return peng_robinson_state(density, temperature, gas_constant, cv_ideal)
     return density * gas_constant * temperature, 0.0, cv_ideal
+
+
+def peng_robinson_departures(density, temperature, gas_constant):
+    """(u - u_ig [J/kg], s - s_ig [J/(kg K)]) of air at ``density`` [kg/m^3] and ``temperature``
+    [K], against the ideal gas at the same temperature and specific volume.
+
+    >>> du, ds = peng_robinson_departures(1.2, 293.15, 287.0)   # 1 bar: about 0.1 % of c_v T
+    >>> round(du / (717.5 * 293.15), 4), round(ds / 287.0, 4)
+    (-0.0011, -0.0023)
+    >>> du, ds = peng_robinson_departures(300.0, 293.15, 287.0)  # 30 MPa: attraction lowers u by a quarter
+    >>> round(du / (717.5 * 293.15), 2)
+    -0.24
+    """
+    R, Tc, pc = gas_constant, CRITICAL_TEMPERATURE, CRITICAL_PRESSURE
+    a = 0.45724 * R * R * Tc * Tc / pc
+    b = 0.07780 * R * Tc / pc
+    k = 0.37464 + 1.54226 * ACENTRIC_FACTOR - 0.26992 * ACENTRIC_FACTOR ** 2
+    v = 1.0 / density
+    v_pr = v - VOLUME_SHIFT
+    sq = math.sqrt(temperature / Tc)
+    alpha = (1.0 + k * (1.0 - sq)) ** 2
+    dalpha = -k * (1.0 + k * (1.0 - sq)) / math.sqrt(temperature * Tc)
+    log_term = math.log((v_pr + (1.0 + _SQRT2) * b) / (v_pr + (1.0 - _SQRT2) * b)) / (2.0 * _SQRT2 * b)
+    du = a * (temperature * dalpha - alpha) * log_term
+    ds = R * math.log((v_pr - b) / v) + a * dalpha * log_term
+    return du, ds
 
 
 def density_from_pressure(pressure, temperature, gas_constant, real) -> float:

@@ -15,17 +15,34 @@ LOSSES = (  # (name, upstream, downstream): what is lost between two stages of C
 )
 
 
-def tank_exergy(mass, temperature, volume, gas_constant, cv, ambient_pressure, ambient_temperature) -> float:
-    """Closed-system exergy [J] of the tank air, ideal-gas relations at its density and
-    temperature: m [c_v (T - T_a) + p_a (v - v_a) - T_a (s - s_a)]."""
+def tank_exergy(mass, temperature, volume, gas_constant, cv, ambient_pressure, ambient_temperature,
+                real: bool = False) -> float:
+    """Closed-system exergy [J] of the tank air against the dead state (p_a, T_a):
+    m [(u - u_a) + p_a (v - v_a) - T_a (s - s_a)] at its density and temperature, with the
+    ideal-gas relations or (``real``) Peng-Robinson's departures from them
+    (:func:`alpc.physics.real_gas.peng_robinson_departures`; the dead state too, so that a tank at
+    ambient has no exergy in either model).
+
+    >>> x = tank_exergy(1.2 * 0.175, 293.15, 0.175, 287.0, 717.5, 287.0 * 1.2 * 293.15, 293.15)
+    >>> abs(x) < 1e-9                         # air at the dead state: no exergy
+    True
+    """
     if mass <= 0.0:
         return 0.0
     R, T, Ta, pa = gas_constant, temperature, ambient_temperature, ambient_pressure
     v = volume / mass
-    p = R * T / v
-    va = R * Ta / pa
-    ds = (cv + R) * math.log(T / Ta) - R * math.log(p / pa)
-    return mass * (cv * (T - Ta) + pa * (v - va) - Ta * ds)
+    if real:
+        from alpc.physics.real_gas import density_from_pressure, peng_robinson_departures
+
+        va = 1.0 / density_from_pressure(pa, Ta, R, True)
+        du, ds_dep = peng_robinson_departures(1.0 / v, T, R)
+        du_a, ds_a = peng_robinson_departures(1.0 / va, Ta, R)
+        du, ds_dep = du - du_a, ds_dep - ds_a
+    else:
+        va = R * Ta / pa
+        du = ds_dep = 0.0
+    ds = cv * math.log(T / Ta) + R * math.log(v / va) + ds_dep  # ideal part at (T, v), plus the departure
+    return mass * (cv * (T - Ta) + du + pa * (v - va) - Ta * ds)
 
 
 def energy_accounts(result) -> dict:
@@ -37,7 +54,8 @@ def energy_accounts(result) -> dict:
 
     R, kappa = pset["gas.gas_constant"], pset["gas.heat_capacity_ratio"]
     cv = R / (kappa - 1.0)
-    args = (pset["tank.volume"], R, cv, pset["ambient.pressure"], pset["ambient.temperature"])
+    args = (pset["tank.volume"], R, cv, pset["ambient.pressure"], pset["ambient.temperature"],
+            pset["tank.gas_model"] == "real")
     m0, T0 = result.initial_state["tank_air_mass"], result.initial_state["tank_temperature"]
     m1, T1 = float(result["tank_air_mass"][-1]), float(result["tank_temperature"][-1])
     v0, v1 = float(result["vehicle_speed"][0]), float(result["vehicle_speed"][-1])
