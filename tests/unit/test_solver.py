@@ -145,3 +145,48 @@ def test_no_message_file_is_left_behind(tmp_path, monkeypatch):
     del kept
     gc.collect()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_sigkill_leaves_no_message_file(tmp_path):
+    """A process killed with SIGKILL mid-integration runs no clean-up at all. Oracle: the child's
+    TMPDIR (a fresh empty folder) holds no ``alpc-cvode-*`` file after its death, and the child
+    did die by SIGKILL (return code -9) after CVODE's message file was set up (it had integrated
+    to 10 ms). Before the fix the named file stayed there."""
+    import os
+    import subprocess
+    import sys
+
+    script = ("import os, signal\n"
+              "from alpc.model.derived import initial_state, pack\n"
+              "from alpc.parameters import load_parameter_set\n"
+              "from alpc.solver.integrate import Integrator\n"
+              "p = load_parameter_set('paper')\n"
+              "run = Integrator(pack(p), initial_state(p))\n"
+              "run.advance_to(0.01)\n"
+              "print('integrating', flush=True)\n"
+              "os.kill(os.getpid(), signal.SIGKILL)\n")
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    child = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=300)
+    assert child.returncode == -9 and child.stdout == "integrating\n", child.stderr[-500:]
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("alpc-cvode")) == []
+
+
+@pytest.mark.parametrize("proc_fd", ["/proc/self/fd", "/no/proc/here"])
+def test_cvode_messages_are_read_back_with_and_without_proc(tmp_path, monkeypatch, proc_fd):
+    """CVODE's messages reach SolverOutput.warnings both through the unnamed file opened via
+    /proc/self/fd (Linux) and through the named-file fallback (no /proc). Oracle: CVODE's
+    documented "t + h = t" warning, provoked by a first step of 1e-22 s that CVODE retakes at the
+    first valve reversal (~2.3 s, float spacing there ~4e-16 s); the temporary folder is empty
+    afterwards in both cases."""
+    import tempfile
+
+    import importlib
+
+    integrate_module = importlib.import_module("alpc.solver.integrate")
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    monkeypatch.setattr(integrate_module, "_PROC_FD", proc_fd)
+    p = load_parameter_set("paper")
+    out = integrate(pack(p), initial_state(p), np.arange(0.0, 3.0, 0.003), first_step=1e-22)
+    assert out.reversal_times and any("t + h = t" in w for w in out.warnings), out.warnings[:3]
+    assert list(tmp_path.iterdir()) == []

@@ -40,6 +40,7 @@ TOLERANCE_ADVICE = "give positive, finite tolerances (scenario rtol and atol, e.
 _LOG = logging.getLogger("alpc.solver")
 # "[WARNING][rank 0][/path/cvode.c:1516][CVode] Internal t = ..." -> ("WARNING", "CVode", "Internal t = ...")
 _SUNDIALS_LINE = re.compile(r"^\[(\w+)\]\[rank \d+\]\[[^\]]*\]\[(\w+)\] (.*)$")
+_PROC_FD = "/proc/self/fd"  # Linux: a descriptor's path, so SUNDIALS can open a file that has no name
 
 
 @dataclass
@@ -151,40 +152,65 @@ class _Cvode:
 
     def _route_messages(self):
         """Send the context's SUNLogger output (stdout by default) to a private file, read back
-        by :meth:`messages` into the error report or the log."""
-        self.log_path, self._messages = None, None
+        by :meth:`messages` into the error report or the log.
+
+        On Linux the file has no name from the start (``O_TMPFILE``, or created and unlinked at
+        once) and SUNDIALS opens it through ``/proc/self/fd/N``, so a process killed with SIGKILL
+        leaves nothing behind; without ``/proc`` a named file is removed after reading."""
+        self.log_path, self._log_file, self._messages = None, None, None
         logger = ctypes.c_void_p()
         core = self.libs["core"]
         if core.SUNContext_GetLogger(self.ctx, ctypes.byref(logger)) != 0 or not logger.value:
             return
+        path = os.devnull  # no writable temporary folder: drop the messages rather than print them
         try:
-            fd, path = tempfile.mkstemp(prefix="alpc-cvode-", suffix=".log")
-            os.close(fd)
-        except OSError:  # no writable temporary folder: drop the messages rather than print them
-            path = os.devnull
+            if os.path.isdir(_PROC_FD):
+                self._log_file = tempfile.TemporaryFile(prefix="alpc-cvode-", suffix=".log")
+                path = f"{_PROC_FD}/{self._log_file.fileno()}"
+            else:
+                fd, path = tempfile.mkstemp(prefix="alpc-cvode-", suffix=".log")
+                os.close(fd)
+                self.log_path = path
+        except OSError:
+            pass
         name = path.encode()
         for setter in ("SUNLogger_SetWarningFilename", "SUNLogger_SetErrorFilename",
                        "SUNLogger_SetInfoFilename", "SUNLogger_SetDebugFilename"):
             getattr(core, setter)(logger, name)
-        self.log_path = None if path == os.devnull else path
 
     def messages(self) -> list[str]:
         """CVODE's messages of this run ("CVode WARNING: Internal t = ..."), once the context is
-        freed (which flushes and closes the file)."""
+        freed (which flushes and closes SUNDIALS' own handle on the file)."""
         if self._messages is None:
             lines = []
-            if self.log_path:
-                try:
+            try:
+                if self._log_file is not None:
+                    self._log_file.seek(0)  # our descriptor; SUNDIALS wrote through its own
+                    text = self._log_file.read().decode("utf-8", errors="replace")
+                    lines = [line for line in text.splitlines() if line.strip()]
+                elif self.log_path:
                     with open(self.log_path, encoding="utf-8", errors="replace") as handle:
                         lines = [line.rstrip("\n") for line in handle if line.strip()]
-                    os.unlink(self.log_path)
-                except OSError:
-                    pass
+            except OSError:
+                pass
+            finally:
+                self._close_log_file()
             self._messages = []
             for line in lines:
                 match = _SUNDIALS_LINE.match(line)
                 self._messages.append(f"{match.group(2)} {match.group(1)}: {match.group(3)}" if match else line)
         return self._messages
+
+    def _close_log_file(self):
+        if self._log_file is not None:
+            self._log_file.close()
+            self._log_file = None
+        if self.log_path:
+            try:
+                os.unlink(self.log_path)
+            except OSError:
+                pass
+            self.log_path = None
 
     def counters(self) -> dict:
         """CVODE's counters since the last (re)start."""
