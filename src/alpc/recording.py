@@ -11,7 +11,6 @@ the default 1 ms step holds about 40 MB instead of 5.6 GB.
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +19,7 @@ from alpc.analysis.streaming import WindowStatistics
 from alpc.io.outputs import CsvStream, write_json
 from alpc.plotting import DISPLAY_BUCKETS, Envelope, last_cycles, plot_overview
 from alpc.results import display_unit
-from alpc.simulation import BLOCK_SAMPLES, simulate_blocks
+from alpc.simulation import BLOCK_SAMPLES, METRIC_STEP, metric_stride, simulate_blocks  # METRIC_STEP: re-exported
 
 _SUMMARY_TAGS = {"torque": "Nm", "speed": "rpm", "flow": "lpm", "pressure": "MPa"}  # as analysis.summary
 
@@ -38,11 +37,6 @@ class Recording:
     blocks: int
 
 
-#: [s] the coarsest sample step the statistics are taken at: a coarser ``--output-step`` only thins
-#: what is written (a 100 ms step once moved the torque variance by 15 %)
-METRIC_STEP = 1e-3
-
-
 def record(parameters, scenario, folder, plot: bool = True, on_progress=None, block: int = BLOCK_SAMPLES) -> Recording:
     """Simulate ``parameters`` under ``scenario`` and write the run's files into ``folder``.
 
@@ -50,7 +44,7 @@ def record(parameters, scenario, folder, plot: bool = True, on_progress=None, bl
     :data:`METRIC_STEP`; the summary, figure and detail use every sample, and the CSV every k-th,
     which is the ``output_step`` grid itself."""
     folder = Path(folder)
-    stride = max(1, math.ceil(scenario.output_step / METRIC_STEP - 1e-9))
+    stride = metric_stride(scenario.output_step)
     written = scenario
     if stride > 1:
         scenario = dataclasses.replace(scenario, output_step=scenario.output_step / stride)

@@ -54,6 +54,9 @@ class Result:
     scenario: Any
     version: str
     initial_quadratures: dict[str, float] = field(default_factory=dict)
+    #: the run at the metric step when ``t`` was thinned to a coarser output step
+    #: (:class:`alpc.analysis.fine_samples.FineSamples`); the summary and design metrics come from it
+    fine_samples: Any = field(default=None, repr=False, compare=False)
 
     def __repr__(self) -> str:
         # short: the dataclass default would print every array in full
@@ -86,8 +89,14 @@ class Result:
         return pd.DataFrame(columns)
 
     def summary(self) -> dict[str, Any]:
-        """Per-cycle averages and variances (docs/theory/outputs_and_metrics.md#metrics), counts, peaks, air use, solver data."""
+        """Per-cycle averages and variances (docs/theory/outputs_and_metrics.md#metrics), counts, peaks, air use, solver data.
+
+        Taken at the metric step (1 ms or finer) whatever the output step: from ``fine_samples``
+        when the samples were thinned."""
         from alpc.analysis.summary import summarize
+
+        if self.fine_samples is not None and self.fine_samples.applies_to(self):
+            return self.fine_samples.summary()
 
         return summarize(self)
 

@@ -3,6 +3,7 @@ named signals (PyBaMM's Simulation, kept to one function)."""
 from __future__ import annotations
 
 import math
+import dataclasses
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -170,12 +171,55 @@ def simulate(parameters: ParameterSet | str = "paper", scenario: Scenario | None
     pset, scenario, t = _prepare(parameters, scenario, scenario_options)
     pset, changes = _input_changes(pset, scenario)
     P = pack(pset)
+    stride = metric_stride(scenario.duration / max(len(t) - 1, 1))
+    if stride > 1:
+        return _simulate_thinned(pset, scenario, P, changes, len(t), stride, on_progress)
     raw = integrate(P, initial_state(pset), t, rtol=scenario.rtol, atol_scale=scenario.atol,
                     max_steps=scenario.max_steps, on_progress=on_progress, changes=changes)
     packs, bounds = _segments(P, changes, t)
     signals = _segmented_signals(pset, packs, bounds, 0, t, raw.y, raw.direction, raw.previous_direction,
                                  raw.switch_time)
     return _result(pset, scenario, raw, t, signals)
+
+
+#: [s] the coarsest sample step the summary and the design metrics are taken at: a coarser output
+#: step only thins the stored samples (a 100 ms step once moved the torque variance by 15 %)
+METRIC_STEP = 1e-3
+
+
+def metric_stride(step: float) -> int:
+    """The smallest whole k for which ``step / k`` [s] is at most :data:`METRIC_STEP`."""
+    return max(1, math.ceil(step / METRIC_STEP - 1e-9))
+
+
+def _simulate_thinned(pset, scenario, P, changes, n_out, stride, on_progress) -> Result:
+    """:func:`simulate` for an output step coarser than :data:`METRIC_STEP`: the run is sampled
+    ``stride`` times finer, handed over in blocks; every stride-th sample of every signal goes into
+    the Result and every sample of the few signals the metrics read into its ``fine_samples``
+    (so memory holds 5 fine signals, not all 47)."""
+    from alpc.analysis.fine_samples import SIGNALS as METRIC_SIGNALS, FineSamples
+
+    fine_t = np.linspace(0.0, scenario.duration, (n_out - 1) * stride + 1)  # the output grid every stride-th
+    packs, bounds = _segments(P, changes, fine_t)
+    kept, fine = [], []
+
+    def flush(first, y, direction, previous, switched, reversal_times):
+        t_block = fine_t[first:first + len(y)]
+        signals = _segmented_signals(pset, packs, bounds, first, t_block, y, direction, previous, switched)
+        take = slice((-first) % stride, None, stride)  # the global indices that are multiples of stride
+        # copies: the states are views of the solver's reused block buffer
+        kept.append({name: values[take].copy() for name, values in signals.items()})
+        fine.append({name: signals[name].copy() for name in METRIC_SIGNALS})
+
+    raw = integrate(P, initial_state(pset), fine_t, rtol=scenario.rtol, atol_scale=scenario.atol,
+                    max_steps=scenario.max_steps, on_progress=on_progress, chunk=BLOCK_SAMPLES, on_chunk=flush,
+                    changes=changes)
+    t = fine_t[::stride].copy()
+    result = _result(pset, scenario, raw, t, {name: np.concatenate([b[name] for b in kept]) for name in kept[0]})
+    run = dataclasses.replace(result, t=fine_t,
+                              signals={name: np.concatenate([b[name] for b in fine]) for name in METRIC_SIGNALS})
+    result.fine_samples = FineSamples(run, t)
+    return result
 
 
 #: Samples per block of :func:`simulate_blocks` (20 s at the default 1 ms step, about 8 MB).

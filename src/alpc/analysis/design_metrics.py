@@ -228,7 +228,14 @@ def _mean(values) -> float:
 
 def design_metrics(result) -> dict[str, float]:
     """Every metric of :data:`METRICS` for ``result``, as one flat row of floats (NaN where
-    undefined: no complete cycle after the first, a zero mean for sharp points, ...)."""
+    undefined: no complete cycle after the first, a zero mean for sharp points, ...).
+
+    A result thinned to a coarse output step by :func:`alpc.simulation.simulate` brings its run at
+    the metric step (``result.fine_samples``, :mod:`alpc.analysis.fine_samples`); the row is taken
+    from that, so it does not depend on the output step."""
+    fine = getattr(result, "fine_samples", None)
+    if fine is not None and fine.applies_to(result):
+        return fine.design_metrics()
     row = dict.fromkeys(METRIC_UNITS, math.nan)
     rev = reversals(result)
     counts = metrics.count_strokes_and_cycles(rev, float(result.t[-1]))

@@ -164,10 +164,8 @@ def evaluate_design(task: DesignTask) -> dict[str, Any]:
         values = design_metrics(result)
         status, message = "ok", ""
         if math.isnan(values["cycle_period"]):  # why: a stalled motor, or a run too short
-            from alpc.analysis.design_metrics import reversals
-            from alpc.analysis.summary import no_cycle_note
-
-            message = no_cycle_note(result, reversals(result))[0] + "; window metrics are NaN"
+            # the summary's note, taken at the metric step like the values (not from thinned samples)
+            message = result.summary()["note"] + "; window metrics are NaN"
     except Exception as exc:  # the run is kept as data, with its error
         values, status = {}, "failed"
         message = " ".join(f"{type(exc).__name__}: {exc}".split())
