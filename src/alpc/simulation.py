@@ -23,7 +23,9 @@ from alpc.solver import integrate
 @dataclass(frozen=True)
 class Scenario:
     """What is run. ``duration`` [s]; ``output_step`` [s] between stored samples (1 ms resolves
-    the valve reversals; metrics need >= 1 kHz, docs/theory/outputs_and_metrics.md#metrics); ``rtol`` and ``atol`` (relative to
+    the valve reversals; metrics need >= 1 kHz, docs/theory/outputs_and_metrics.md#metrics, so a
+    coarser step only thins the samples: the summary and design metrics are still taken at
+    :data:`METRIC_STEP`); ``rtol`` and ``atol`` (relative to
     each state's scale, layout.STATES) are the integrator tolerances. ``inputs``: an input
     schedule, ``(time [s], {"supply_pressure": Pa gauge, "load_torque": N m})`` rows whose values
     hold from their time on (:mod:`alpc.parameters.schedule`; ``alpc simulate --input FILE.csv``);
@@ -166,6 +168,9 @@ def simulate(parameters: ParameterSet | str = "paper", scenario: Scenario | None
     ``parameters``: a :class:`~alpc.parameters.ParameterSet` or the name/path of one.
     ``scenario``: a :class:`Scenario`, or its fields as keywords (``duration=20``).
     ``on_progress(t)``: called with the simulated time [s] at each valve event.
+    With an output step coarser than :data:`METRIC_STEP` the run is sampled finer and thinned;
+    ``Result.summary()`` and ``design_metrics(result)`` come from the fine samples
+    (``result.fine_samples``), so they do not depend on the output step.
     Raises ParameterError/ScenarioError for bad input and SolverError if integration fails.
     """
     pset, scenario, t = _prepare(parameters, scenario, scenario_options)

@@ -83,3 +83,21 @@ def test_params_list_and_show(capsys, tmp_path):
     design.write_text('[source]\nextends = "paper"\n[converter]\nstroke = "1.1 m"\n')
     assert cli.main(["params", "show", str(design)]) == 0
     assert "1100" in next(l for l in capsys.readouterr().out.splitlines() if l.startswith("converter.stroke"))
+
+
+def test_summary_json_gives_auto_values_with_their_units(tmp_path):
+    """summary.json keeps `auto` in `parameters` (it reads back) and says in `auto_parameters` what
+    each came to, in its display unit. Oracle: the rules worked by hand from paper.toml
+    (docs/theory/provenance.md#default-values): V_p0 = pi (100 mm)^2/4 * 10 mm + 20 cm^3 =
+    98.53981634 cm^3, V_h0 = (pi (100 mm)^2/4 / 16) * 5 mm + 5 cm^3 = 7.454369261 cm^3,
+    k_hs = 10 * 700 MPa / 0.2 L = 3.5e13 Pa/m^3 (10 significant digits, as shown)."""
+    out = tmp_path / "run"
+    assert cli.main(["simulate", "--duration", "0.2s", "--no-plot", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["parameters"]["converter.air_dead_volume"] == "auto"
+    auto = summary["auto_parameters"]
+    assert auto["converter.air_dead_volume"] == "98.53981634 cm^3"
+    assert auto["converter.oil_dead_volume"] == "7.454369261 cm^3"
+    assert auto["accumulator.stop_stiffness"] == "3.5e+13 Pa/m^3"
+    assert set(auto) == {"converter.air_dead_volume", "converter.oil_dead_volume", "accumulator.stop_stiffness",
+                         "tank.wall_area"}

@@ -112,6 +112,10 @@ BAD = {
                                       ["load.stiffness", "no default bounds"]),
     "bounds without units": (lambda p: ["--data", DATA, "--free", "friction.coulomb", "--bounds",
                                         "friction.coulomb=50:140"], ["friction.coulomb", "no unit"]),
+    # an auto value is named with what it comes to, in its unit (A_p 10 mm + 20 cm^3, by hand)
+    "free auto parameter without a start": (lambda p: ["--data", DATA, "--free", "converter.air_dead_volume"],
+                                            ["converter.air_dead_volume = auto (= 98.53981634 cm^3)",
+                                             "--start converter.air_dead_volume=VALUE"]),
     "unknown signal": (lambda p: ["--data", DATA, "--free", "load.damping", "--signals", "flow,torq"],
                        ["--signals", "'torq'"]),
     "missing mapping file": (lambda p: ["--data", DATA, "--free", "load.damping", "--mapping", str(p / "m.toml")],
@@ -123,7 +127,8 @@ BAD = {
 }
 
 
-CALIBRATE_ONLY = {"unknown free parameter", "free parameter without bounds", "bounds without units"}
+CALIBRATE_ONLY = {"unknown free parameter", "free parameter without bounds", "bounds without units",
+                  "free auto parameter without a start"}
 RUNS = [("calibrate", case) for case in sorted(BAD)] + [("validate", c) for c in sorted(BAD) if c not in CALIBRATE_ONLY]
 
 

@@ -75,3 +75,19 @@ def test_solver_failure_shows_the_solver_message(page, monkeypatch):
     assert page.runner.wait(60)
     assert page.error.visible and message in page.error.object
     assert (page.sources["output_torque"].data["y"] == torque).all()
+
+
+def test_an_auto_box_shows_the_value_it_took(page):
+    """A parameter box left at `auto` shows on the page the value it took in the run on screen,
+    with its unit, and follows the parameter it is derived from. Oracle: the rule worked by hand
+    (docs/theory/provenance.md#default-values): V_h0 = A_h 5 mm + 5 cm^3 with A_h = A_p / (2 n),
+    A_p = pi (100 mm)^2 / 4: 7.454369261 cm^3 at n = 8 and 6.963495408 cm^3 at n = 10."""
+    page.reset()
+    assert page.runner.wait(60)
+    page.add_parameter("converter.oil_dead_volume")
+    assert page.runner.wait(60)
+    assert page.widgets["converter.oil_dead_volume"].value == "auto"
+    assert "converter.oil_dead_volume = auto (= 7.454369261 cm^3)" in page.status.object
+    page.widgets["converter.area_ratio"].value = 10.0
+    assert page.runner.wait(60)
+    assert "converter.oil_dead_volume = auto (= 6.963495408 cm^3)" in page.status.object

@@ -142,3 +142,76 @@ def test_parse_assignment():
     assert parse_assignment("converter.stroke=1100mm") == ("converter.stroke", "1100mm")
     with pytest.raises(ParameterError, match="NAME=VALUE"):
         parse_assignment("converter.stroke")
+
+
+# The values the `auto` rules give in the paper set, worked by hand from paper.toml (air bore 100 mm,
+# area ratio 8 over two plungers, bulk modulus 700 MPa, line 0.2 L, tank 175 L) and
+# docs/theory/provenance.md#default-values, in each parameter's display unit:
+# V_p0 = pi 0.1^2/4 m^2 * 10 mm + 20 cm^3; V_h0 = (pi 0.1^2/4 / 16) m^2 * 5 mm + 5 cm^3;
+# k_hs = 10 * 700e6 Pa / 0.2e-3 m^3; A_t = 3.5 pi D^2 with 3 pi D^3 / 4 = 0.175 m^3.
+_TANK_D = (4 * 0.175 / (3 * math.pi)) ** (1 / 3)
+AUTO_BY_HAND = {"converter.air_dead_volume": (math.pi * 0.01 / 4 * 0.010 + 20e-6) * 1e6,
+                "converter.oil_dead_volume": (math.pi * 0.01 / 4 / 16 * 0.005 + 5e-6) * 1e6,
+                "accumulator.stop_stiffness": 10 * 700e6 / 0.2e-3,
+                "tank.wall_area": 3.5 * math.pi * _TANK_D ** 2}
+AUTO_UNITS = {"converter.air_dead_volume": "cm^3", "converter.oil_dead_volume": "cm^3",
+              "accumulator.stop_stiffness": "Pa/m^3", "tank.wall_area": "m^2"}
+
+
+def _shown_number(text, unit):
+    """The number of ``"auto (= 98.53981634 cm^3)"``, checking the form and the unit."""
+    match = re.fullmatch(rf"auto \(= (\S+) {re.escape(unit)}\)", text)
+    assert match, text
+    return float(match.group(1))
+
+
+def test_auto_values_are_shown_resolved_with_their_unit(paper, capsys, tmp_path):
+    """Every parameter that may be `auto` is shown, once resolved, as `auto (= VALUE UNIT)` in its
+    display unit, never as a bare SI number. Oracle: AUTO_BY_HAND (the rules worked by hand from
+    the set's file, rel 1e-9 = the 10 significant digits shown); the catalogue (every
+    float_or_auto spec has a rule); the model packs the same numbers (SI, rel 1e-12)."""
+    from alpc import cli
+    from alpc.parameters import auto
+    from alpc.model.vehicle_derived import tank_wall_area
+
+    assert set(auto.RULES) == {s.name for s in SPECS if s.kind == "float_or_auto"} == set(AUTO_BY_HAND)
+    for name, expected in AUTO_BY_HAND.items():
+        assert _shown_number(paper.quantity_text(name), AUTO_UNITS[name]) == pytest.approx(expected, rel=1e-9), name
+        number, unit = paper.auto_values()[name].split(" ", 1)  # summary.json's auto_parameters
+        assert unit == AUTO_UNITS[name] and float(number) == pytest.approx(expected, rel=1e-9), name
+    d = derived_quantities(paper)
+    assert d["V_p0"] * 1e6 == pytest.approx(AUTO_BY_HAND["converter.air_dead_volume"], rel=1e-12)
+    assert d["V_h0"] * 1e6 == pytest.approx(AUTO_BY_HAND["converter.oil_dead_volume"], rel=1e-12)
+    assert d["k_hs"] == pytest.approx(AUTO_BY_HAND["accumulator.stop_stiffness"], rel=1e-12)
+    assert tank_wall_area(paper) == pytest.approx(AUTO_BY_HAND["tank.wall_area"], rel=1e-12)
+    # alpc params show: the value column says auto and what it comes to, the unit column the unit
+    assert cli.main(["params", "show", "paper"]) == 0
+    out = capsys.readouterr().out
+    for name, expected in AUTO_BY_HAND.items():
+        line = next(row for row in out.splitlines() if row.startswith(name + " "))
+        shown = re.search(r"auto \(= [^)]*\)", line).group(0)
+        assert _shown_number(shown, AUTO_UNITS[name]) == pytest.approx(expected, rel=1e-9)
+        assert line.split(")", 1)[1].split()[0] == AUTO_UNITS[name], line
+    # parameters.toml: a comment with value and unit; it still reads back as auto, every value equal
+    text = paper.to_toml()
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    back = load_parameter_set(path)
+    assert dict(back.values) == dict(paper.values)
+    for name, expected in AUTO_BY_HAND.items():
+        key = name.rsplit(".", 1)[1]
+        line = next(row for row in text.splitlines() if row.startswith(f"{key} = "))
+        match = re.fullmatch(rf'{key} = "auto"  # = (\S+) {re.escape(AUTO_UNITS[name])} in this set', line)
+        assert match and float(match.group(1)) == pytest.approx(expected, rel=1e-9), line
+
+
+def test_a_swept_auto_parameter_is_named_with_its_unit(paper):
+    """A sweep refusing a design (``--strict``) names its values in display units, a parameter
+    that may be auto too. Oracle: pint (1e-4 m^3 = 100 cm^3); before, it read
+    ``converter.air_dead_volume = 0.0001``."""
+    from alpc.studies.runner import prepare_designs
+
+    design = {"converter.air_dead_volume": "100 cm^3", "friction.coulomb": "200 N"}
+    with pytest.raises(ParameterError, match=r"^design 0 \(converter\.air_dead_volume = 100 cm\^3, "
+                                             r"friction\.coulomb = 200 N\): friction\.coulomb"):
+        prepare_designs(paper, [design], strict=True)

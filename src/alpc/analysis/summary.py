@@ -110,5 +110,7 @@ def summarize(result) -> dict[str, Any]:
     out["changed_parameters"] = {n: result.parameters.quantity_text(n) for n in result.parameters.changes}
     out["parameter_source"] = dict(result.parameters.source)
     out["parameters"] = result.parameters.to_dict()
+    # what the "auto" entries of "parameters" came to in this run, in their display units
+    out["auto_parameters"] = result.parameters.auto_values()
     out["alpc_version"] = result.version
     return out

@@ -272,8 +272,13 @@ class ExplorerPage:
         design = html.escape(json.dumps(self.shown_values), quote=True)
         changed = [f"{name} = {self.current.parameters.quantity_text(name)}" for name in self.shown_values
                    if self.current is not None and self.current.parameters[name] != self.base[name]]
+        # a box left at auto shows the value it took in this run, with its unit (it follows the others)
+        autos = [f"{name} = {self.current.parameters.quantity_text(name)}" for name in self.shown_values
+                 if self.current is not None and self.current.parameters[name] == "auto"
+                 and self.base[name] == "auto"]
         lines = html.escape(text) + (f"<br>changed from {html.escape(self.base.name)}: "
                                      f"{html.escape(', '.join(changed))}" if changed else "")
+        lines += f"<br>{html.escape(', '.join(autos))}" if autos else ""
         return (f'<div class="alpc-status" data-state="{state}" data-run="{self.runs}" data-failed="{int(failed)}" '
                 f'data-sim-seconds="{seconds}" data-design="{design}" style="font-size:12px;color:#444">'
                 f'{lines}</div>')

@@ -134,7 +134,8 @@ def resolve_free_parameters(parameters: ParameterSet, names, bounds: Mapping[str
         elif spec is not None:
             start = parameters[name]
             if start == "auto":
-                raise ParameterError(f"--free {name} is 'auto' in set {parameters.name!r}; give --start {name}=VALUE")
+                raise ParameterError(f"--free {name} = {parameters.quantity_text(name)} in set {parameters.name!r} "
+                                     f"must have a start to be fitted; give --start {name}=VALUE")
         else:
             start = getattr(sensor or validation.SensorModel(), SENSOR_PARAMETERS[name][0])
         if name in bounds:

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from alpc.model import layout
+from alpc.parameters import auto
 from alpc.parameters.geometry import bore_areas, effective_areas
 
 
@@ -20,18 +21,11 @@ def derived_quantities(pset) -> dict[str, float]:
     areas = effective_areas(pset.values)
     gravity = {"horizontal": 0.0, "vertical_down": 1.0, "vertical_up": -1.0}[pset["converter.orientation"]]
     D_p = math.sqrt(4.0 * A_p / math.pi)
-    V_p0 = pset["converter.air_dead_volume"]
-    if V_p0 == "auto":
-        V_p0 = A_p * 0.010 + 20e-6
-    V_h0 = pset["converter.oil_dead_volume"]
-    if V_h0 == "auto":
-        V_h0 = A_h * 0.005 + 5e-6
+    V_p0 = auto.resolve(pset.values, "converter.air_dead_volume")
+    V_h0 = auto.resolve(pset.values, "converter.oil_dead_volume")
     d_or = pset["hydraulics.orifice_diameter"]  # the orifice size: a diameter, or a radius if orifice_size_is says so
     A_or = math.pi * d_or ** 2 / 4.0 if pset["hydraulics.orifice_size_is"] == "diameter" else math.pi * d_or ** 2
-    beta, V_u = pset["hydraulics.bulk_modulus"], pset["line.volume"]
-    k_hs = pset["accumulator.stop_stiffness"]
-    if k_hs == "auto":
-        k_hs = 10.0 * beta / V_u
+    k_hs = auto.resolve(pset.values, "accumulator.stop_stiffness")
     kappa, R = pset["gas.heat_capacity_ratio"], pset["gas.gas_constant"]
     p_atm = pset["ambient.pressure"]
     D_m = pset["motor.displacement"] / (2.0 * math.pi)

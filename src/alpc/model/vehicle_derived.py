@@ -5,13 +5,13 @@ regulator area is zero), and the test station's load (damping, spring, external 
 ``load.inertia`` stays as the motor's own inertia."""
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
 from alpc.model import layout as L
 from alpc.model import vehicle_layout as V
 from alpc.model.derived import derived_quantities, initial_state, pack
+from alpc.parameters import auto
 from alpc.physics.real_gas import density_from_pressure
 
 GRAVITY = 9.80665          # [m/s^2]
@@ -21,11 +21,7 @@ COMMAND_BAND = 0.02        # [-]    u over which the set pressure joins the mini
 
 def tank_wall_area(pset) -> float:
     """[m^2] given, or a cylinder of length 3 D holding tank.volume: A = 3.5 pi D^2."""
-    area = pset["tank.wall_area"]
-    if area != "auto":
-        return area
-    D = (4.0 * pset["tank.volume"] / (3.0 * math.pi)) ** (1.0 / 3.0)
-    return 3.5 * math.pi * D * D
+    return auto.resolve(pset.values, "tank.wall_area")
 
 
 def equivalent_mass(pset) -> float:

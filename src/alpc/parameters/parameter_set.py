@@ -15,6 +15,7 @@ from typing import Any, Mapping
 
 from alpc.errors import ParameterError
 from alpc.io.files import read_config
+from alpc.parameters import auto
 from alpc.parameters.specs import SPECS, SPECS_BY_NAME, ParameterSpec
 from alpc.parameters.units import format_quantity, to_si
 
@@ -188,8 +189,18 @@ class ParameterSet:
                          for n in self.changes)
 
     def quantity_text(self, name: str) -> str:
-        """The value of ``name`` as text with its display unit (``"900 mm"``)."""
-        return format_quantity(self[name], SPECS_BY_NAME[name])
+        """The value of ``name`` as text with its display unit (``"900 mm"``); an ``auto`` value
+        with the value it takes in this set (``"auto (= 98.54 cm^3)"``)."""
+        spec = SPECS_BY_NAME[name]
+        if self[name] == "auto":
+            return f"auto (= {format_quantity(auto.resolve(self.values, name), spec)})"
+        return format_quantity(self[name], spec)
+
+    def auto_values(self) -> dict[str, str]:
+        """The parameters set to ``auto`` and the value each takes here, as text in its display
+        unit, 10 significant digits (``{"converter.air_dead_volume": "98.53981634 cm^3"}``)."""
+        return {name: format_quantity(value, SPECS_BY_NAME[name])
+                for name, value in auto.resolved_auto(self.values).items()}
 
     def source_of(self, name: str) -> str:
         """Where the value of ``name`` came from: the file or option, and the evidence tag."""
@@ -204,6 +215,8 @@ class ParameterSet:
             value = self.values[spec.name]
             text = format_quantity(value, spec)
             number, _, unit = text.partition(" ") if spec.kind in ("float", "float_or_auto") else (text, "", "")
+            if value == "auto":  # the value it takes here, with its unit
+                number, unit = self.quantity_text(spec.name), spec.display_unit
             rows.append(dict(name=spec.name, value=number, unit=unit, range=spec.range_text(),
                              symbol=spec.symbol, description=spec.description,
                              pressure=spec.pressure_reference, source=self.source_of(spec.name)))
@@ -230,6 +243,8 @@ class ParameterSet:
             text = format_quantity(value, spec, exact=True)  # read back bit for bit
             rendered = ("true" if value else "false") if spec.kind == "bool" else _toml_value(
                 float(text) if spec.kind == "float" and not spec.display_unit else text)
+            if value == "auto":  # a comment: the file still reads back as "auto", rules and all
+                rendered += f"  # = {format_quantity(auto.resolve(self.values, spec.name), spec)} in this set"
             lines.append(f"{key} = {rendered}")
         if self.provenance:
             lines += ["", "[provenance]"]

@@ -121,7 +121,8 @@ def _describe(design: Mapping[str, Any]) -> str:
     parts = []
     for name, value in design.items():
         spec = SPECS_BY_NAME.get(name)
-        shown = format_quantity(value, spec) if spec and isinstance(value, float) and spec.kind == "float" else value
+        numeric = spec and isinstance(value, float) and spec.kind in ("float", "float_or_auto")
+        shown = format_quantity(value, spec) if numeric else value  # an SI float never shown bare
         parts.append(f"{name} = {shown}")
     return ", ".join(parts)
 

@@ -45,6 +45,7 @@ def drive_summary(result, end_reason: str = "cycle_done", cycles_completed: floa
         "solver": {k: result.statistics.get(k) for k in ("steps", "rhs_evaluations", "reversals", "wall_time_s")},
         "parameter_set": pset.name,
         "parameters": pset.to_dict(),
+        "auto_parameters": pset.auto_values(),  # what the "auto" entries came to, with units
         "alpc_version": __version__,
     }
     return summary
