@@ -122,7 +122,8 @@ def _describe(design: Mapping[str, Any]) -> str:
     parts = []
     for name, value in design.items():
         spec = SPECS_BY_NAME.get(name)
-        shown = format_quantity(value, spec) if spec and isinstance(value, float) and spec.kind == "float" else value
+        numeric = spec and isinstance(value, float) and spec.kind in ("float", "float_or_auto")
+        shown = format_quantity(value, spec) if numeric else value  # an SI float never shown bare
         parts.append(f"{name} = {shown}")
     return ", ".join(parts)
 
@@ -159,10 +160,8 @@ def evaluate_design(task: DesignTask) -> dict[str, Any]:
         values = design_metrics(result)
         status, message = "ok", ""
         if math.isnan(values["cycle_period"]):  # why: a stalled motor, or a run too short
-            from alpc.analysis.design_metrics import reversals
-            from alpc.analysis.summary import no_cycle_note
-
-            message = no_cycle_note(result, reversals(result))[0] + "; window metrics are NaN"
+            # the summary's note, taken at the metric step like the values (not from thinned samples)
+            message = result.summary()["note"] + "; window metrics are NaN"
     except Exception as exc:  # the run is kept as data, with its error
         values, status = {}, "failed"
         message = " ".join(f"{type(exc).__name__}: {exc}".split())
