@@ -93,6 +93,10 @@ def build_fmu(parameters="paper", out="alpc_convertor.fmu", force: bool = True) 
             FmuBuilder.build_FMU(script, dest=stage / out.name, project_files=[work / PARAMETER_FILE],
                                  needsExecutionTool=True, canHandleVariableCommunicationStepSize=True)
         os.replace(stage / out.name, out)  # one rename: the FMU is complete or absent
+    except OSError as exc:  # a full disk or a read-only folder while building: one line
+        from alpc.io.outputs import write_failure
+
+        raise write_failure(exc, stage, out) from None
     finally:
         shutil.rmtree(stage, ignore_errors=True)
     return out

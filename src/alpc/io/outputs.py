@@ -2,6 +2,7 @@
 and is moved into place only when all of it was written, so a failure leaves nothing half-done."""
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -110,12 +111,15 @@ def staged_output(out_dir, force: bool = False, option: str = "--out", into_stor
         from alpc.errors import OutputError
 
         raise OutputError(f"{option} {out}: the folder cannot be created ({exc.strerror})") from None
-    stage = Path(tempfile.mkdtemp(prefix=".alpc-stage-", dir=parent))
+    stage = _make_stage(parent, out, option)
     umask = os.umask(0)
     os.umask(umask)
     stage.chmod(0o777 & ~umask)  # mkdtemp makes it private; the output folder is an ordinary one
     try:
-        yield stage
+        try:
+            yield stage
+        except OSError as exc:
+            raise write_failure(exc, stage, out, option) from None
         if _interrupted:  # a Ctrl-C that a C callback swallowed: still nothing is put in place
             raise KeyboardInterrupt
         old = None
@@ -141,10 +145,43 @@ def staged_output(out_dir, force: bool = False, option: str = "--out", into_stor
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def _staged_into(out: Path):
-    stage = Path(tempfile.mkdtemp(prefix=".alpc-stage-", dir=out.resolve().parent))
+#: OS errors that mean "this place cannot take the files" whatever file was written when they came
+#: (a background writer's ENOSPC carries no file name).
+_STORAGE_ERRORS = {errno.ENOSPC, errno.EROFS, errno.EDQUOT, errno.EFBIG, errno.EACCES, errno.EPERM, errno.EIO}
+
+
+def _make_stage(parent: Path, out: Path, option: str) -> Path:
     try:
-        yield stage
+        return Path(tempfile.mkdtemp(prefix=".alpc-stage-", dir=parent))
+    except OSError as exc:
+        from alpc.errors import OutputError
+
+        raise OutputError(f"{option} {out}: nothing can be written in {parent} ({exc.strerror})") from None
+
+
+def write_failure(exc: OSError, stage: Path, out, option: str = "--out"):
+    """The one-line error for a full disk, a read-only or vanished folder while the files of
+    ``out`` were written into ``stage`` (the caller removes the half-written stage): raise the
+    result ``from None``. Other OS errors (a file the run reads) are not the output's: ``exc``
+    itself is raised again."""
+    name = exc.filename
+    inside = name is not None and str(Path(name).resolve()).startswith(str(Path(stage).resolve()))
+    if not inside and exc.errno not in _STORAGE_ERRORS:
+        raise exc
+    from alpc.errors import OutputError
+
+    where = f" ({Path(name).name})" if inside else ""
+    return OutputError(f"{option} {out}: writing the output failed{where}: {exc.strerror}; nothing was "
+                       f"written there")
+
+
+def _staged_into(out: Path):
+    stage = _make_stage(out.resolve().parent, out, "--out")
+    try:
+        try:
+            yield stage
+        except OSError as exc:
+            raise write_failure(exc, stage, out, "--out") from None
         if _interrupted:
             raise KeyboardInterrupt
         out.mkdir(parents=True, exist_ok=True)

@@ -308,8 +308,12 @@ class ModelEvaluator:
             if not self.resume and (self.out / GENERATIONS_DIR).exists():
                 raise ScenarioError(f"{self.out} already holds this optimisation; pass --resume to continue "
                                     f"it, or choose another --out")
-        self.out.mkdir(parents=True, exist_ok=True)
-        write_json(marker, {"fingerprint": fingerprint, "spec": self.spec.origin})
+        try:
+            self.out.mkdir(parents=True, exist_ok=True)
+            write_json(marker, {"fingerprint": fingerprint, "spec": self.spec.origin})
+        except OSError as exc:  # a read-only or full disk: one line, before any run
+            raise ScenarioError(f"--out {self.out}: the optimisation store cannot be created there "
+                                f"({exc.strerror})") from None
 
     def __call__(self, generation: int, designs):
         from alpc.studies.runner import run_designs

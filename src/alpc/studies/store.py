@@ -81,7 +81,8 @@ class SweepStore:
             self.db.execute("INSERT OR REPLACE INTO meta VALUES ('sessions', ?)", (str(self.session),))
         except sqlite3.OperationalError as exc:  # read-only, full disk, locked: not a damaged file
             self.close()
-            raise ScenarioError(f"cannot use the sweep store {self.path}: {_reason(exc)}") from None
+            raise ScenarioError(f"cannot use the sweep store {self.path}: {_reason(exc)}; nothing was run: "
+                                f"free the disk (or fix the folder) and run the same command with --resume") from None
         except sqlite3.DatabaseError as exc:
             self.close()
             raise ScenarioError(f"{self.path} is not a usable sweep store: {exc}") from None
