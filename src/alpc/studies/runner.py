@@ -31,11 +31,12 @@ from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence
 
 from alpc.version import __version__
-from alpc.analysis.design_metrics import METRICS, design_metrics
+from alpc.analysis.design_metrics import design_metrics
 from alpc.errors import ParameterError, ScenarioError, SolverError, WorkerDiedError
 from alpc.parameters import SPECS_BY_NAME, ParameterSet, check_value, load_parameter_set
 from alpc.parameters.units import format_quantity
 from alpc.simulation import Scenario, simulate
+from alpc.studies.spec import metrics_of  # noqa: F401  (re-exported: the runner's columns)
 
 RESULT_COLUMNS = ("status", "message", "wall_s")
 _WARM = False
@@ -121,7 +122,8 @@ def _describe(design: Mapping[str, Any]) -> str:
     parts = []
     for name, value in design.items():
         spec = SPECS_BY_NAME.get(name)
-        shown = format_quantity(value, spec) if spec and isinstance(value, float) and spec.kind == "float" else value
+        numeric = spec and isinstance(value, float) and spec.kind in ("float", "float_or_auto")
+        shown = format_quantity(value, spec) if numeric else value  # an SI float never shown bare
         parts.append(f"{name} = {shown}")
     return ", ".join(parts)
 
@@ -141,12 +143,6 @@ def warm_up() -> None:
         _WARM = True
 
 
-def metrics_of(scenario) -> tuple:
-    """The metric columns of a scenario: the design metrics of the convertor, or the scenario's
-    own (a drive scenario, ``alpc.vehicle.scenario``, brings ``metrics`` and ``evaluate``)."""
-    return getattr(scenario, "metrics", None) or tuple((m.name, m.unit, m.meaning) for m in METRICS)
-
-
 def evaluate_design(task: DesignTask) -> dict[str, Any]:
     """Simulate one design and compute its metrics; the per-design function of every path.
     Never raises for a failed run: the error text goes into the outcome."""
@@ -164,10 +160,8 @@ def evaluate_design(task: DesignTask) -> dict[str, Any]:
         values = design_metrics(result)
         status, message = "ok", ""
         if math.isnan(values["cycle_period"]):  # why: a stalled motor, or a run too short
-            from alpc.analysis.design_metrics import reversals
-            from alpc.analysis.summary import no_cycle_note
-
-            message = no_cycle_note(result, reversals(result))[0] + "; window metrics are NaN"
+            # the summary's note, taken at the metric step like the values (not from thinned samples)
+            message = result.summary()["note"] + "; window metrics are NaN"
     except Exception as exc:  # the run is kept as data, with its error
         values, status = {}, "failed"
         message = " ".join(f"{type(exc).__name__}: {exc}".split())
