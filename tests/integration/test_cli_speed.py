@@ -8,6 +8,7 @@ stderr line, no output or staging folder left, no process left running).
 """
 from __future__ import annotations
 
+import errno
 import json
 import os
 import signal
@@ -106,6 +107,26 @@ def test_a_failed_figure_gives_one_line_exit_2_and_nothing_written(job, says, tm
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert err.startswith("alpc: error: overview.png could not be drawn " + says), err
     assert "nothing was written (--no-plot writes the run without the figure)" in err, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def _full_disk_figure(result, path, **kwargs):
+    Path(path).write_bytes(b"half a PNG")
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+
+def test_a_full_disk_in_the_figures_process_is_reported_as_for_any_file(tmp_path, capsys, monkeypatch):
+    """The figure's write fails with ENOSPC in the child: the parent raises that OSError again,
+    so the output rule of io.outputs.write_failure gives its line (exit 2, naming --out, the file
+    and the OS's text) as for a CSV that does not fit, and nothing is left."""
+    monkeypatch.setattr("alpc.recording.plot_overview", _full_disk_figure)
+    monkeypatch.setattr("alpc.io.figure_process._fork_pays", lambda: True)
+    out = tmp_path / "run"
+    code = cli.main(["simulate", "--duration", "2s", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.strip() == (f"alpc: error: --out {out}: writing the output failed (overview.png): "
+                           f"{os.strerror(errno.ENOSPC)}; nothing was written there"), err
     assert list(tmp_path.iterdir()) == []
 
 

@@ -13,7 +13,8 @@ The rules that keep this safe:
   (the parent handles Ctrl-C) and leaves with ``os._exit``, never through the parent's clean-up;
 - :meth:`FigureProcess.close` kills and reaps the child unless it has finished, so the caller,
   closing it before it removes its staging folder, can never leave a half-drawn file behind;
-- a job that fails, or a child that dies, raises :class:`~alpc.errors.FigureError` with one line.
+- a job that fails, or a child that dies, raises :class:`~alpc.errors.FigureError` with one line;
+  a write that fails (a full disk) raises its ``OSError`` again, as any file's write would.
 
 Where forking is not available or brings nothing (not Linux, one core) the job runs in this
 process when :meth:`~FigureProcess.submit` is called, with the same errors.
@@ -102,11 +103,11 @@ class FigureProcess:
         self.writer.start()
 
     def wait(self) -> None:
-        """Block until the submitted job is done; raise FigureError if it failed or its process died."""
+        """Block until the submitted job is done; raise FigureError if it failed or its process died
+        (the job's OSError, with its errno and file name, if a write failed)."""
         if not self.forked:
             failure, self.pending = self.pending, None
-            if failure:
-                raise FigureError(f"{self.name} could not be drawn ({failure})")
+            self._raise(failure)
             return
         if self.writer is None:
             raise RuntimeError("FigureProcess.wait() without a submitted job")
@@ -118,6 +119,13 @@ class FigureProcess:
             failure = pickle.loads(reply) if reply else _died(status)
         except Exception:  # a reply cut short
             failure = _died(status)
+        self._raise(failure)
+
+    def _raise(self, failure) -> None:
+        """A failed write as the OSError it was (the caller's output handling reports a full disk
+        or a read-only folder as for any file), any other failure as one FigureError line."""
+        if isinstance(failure, tuple):
+            raise OSError(*failure)
         if failure:
             raise FigureError(f"{self.name} could not be drawn ({failure})")
 
@@ -153,14 +161,22 @@ class FigureProcess:
         self.close()
 
 
-def _run(function, args, kwargs) -> str:
-    """Run one job; '' on success, else what went wrong in one line (Ctrl-C is not caught)."""
+def _run(function, args, kwargs):
+    """Run one job: '' on success, ``(errno, strerror, filename)`` for an OSError (a full disk),
+    else what went wrong in one line. Ctrl-C is not caught."""
     try:
         function(*args, **kwargs)
+    except OSError as exc:
+        if exc.errno is not None:
+            return exc.errno, exc.strerror, exc.filename
+        return _line(exc)
     except Exception as exc:
-        text = " ".join(str(exc).split()) or "no message"
-        return f"{type(exc).__name__}: {text}"
+        return _line(exc)
     return ""
+
+
+def _line(exc: BaseException, prefix: str = "") -> str:
+    return " ".join(f"{prefix}{type(exc).__name__}: {str(exc) or 'no message'}".split())
 
 
 def _child(job_fd: int, reply_fd: int, preload: tuple[str, ...]) -> None:
@@ -176,17 +192,17 @@ def _child(job_fd: int, reply_fd: int, preload: tuple[str, ...]) -> None:
             for module in preload:  # and what the job will need, before it comes
                 importlib.import_module(module)
         except Exception as exc:  # reported as the job's failure, once there is a job
-            failure = f"the drawing modules could not be loaded: {type(exc).__name__}: {exc}"
+            failure = _line(exc, "the drawing modules could not be loaded: ")
         data = _read_all(job_fd)
         if data:  # no job (the parent closed the pipe without one): nothing to do
             if not failure:
                 try:
                     function, args, kwargs = pickle.loads(data)
                 except Exception as exc:
-                    failure = f"the job could not be read: {type(exc).__name__}: {exc}"
+                    failure = _line(exc, "the job could not be read: ")
                 else:
                     failure = _run(function, args, kwargs)
-            _write_all(reply_fd, pickle.dumps(" ".join(failure.split())))
+            _write_all(reply_fd, pickle.dumps(failure))
         code = 0
     except BaseException:  # noqa: BLE001 - no traceback from a child: the parent reports its end
         code = 1
