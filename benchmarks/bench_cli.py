@@ -39,7 +39,10 @@ def wall_time(command: list[str], workdir: Path, src: str | None = None) -> floa
     """Seconds from start to exit of one process; fails loudly if the command fails."""
     out = Path(tempfile.mkdtemp(dir=workdir)) / "out"
     argv = [a.replace("{out}", str(out)) for a in command]
-    env = dict(os.environ, PYTHONPATH=src) if src else None
+    env = dict(os.environ, PYTHONPATH=src) if src else dict(os.environ)
+    # warm means byte-compiled too, as an installed alpc is (pip writes the .pyc files): a shell
+    # with PYTHONDONTWRITEBYTECODE=1 would recompile every alpc module at every start (~0.06 s)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     started = time.perf_counter()
     done = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
     elapsed = time.perf_counter() - started
