@@ -13,6 +13,7 @@ exactly); the CLI contract for bad input (exit 2, one line, nothing written).
 from __future__ import annotations
 
 import json
+import math
 import re
 
 import numpy as np
@@ -187,3 +188,21 @@ def test_bad_drive_study_exits_2_and_writes_nothing(tmp_path, capsys, argv, mess
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and re.search(message, err), err
     assert not out.exists()
+
+
+def test_a_drive_that_stopped_early_is_marked_in_the_study_table():
+    """Oracle: the definition of the status column (a row of 1 requested cycle of which 0.13 were
+    driven says so; a complete one and a range run say ok; a failed one keeps its message). Seen in
+    `alpc study paper --drive wltc-class1`: the paper's orifices stall the city car."""
+    from alpc.studies.drive_study import _status
+    from alpc.studies.spec import metric_units
+    from alpc.vehicle.scenario import DriveScenario
+
+    units = metric_units(DriveScenario())
+    col = f"cycles_completed [{units['cycles_completed']}]"
+    assert _status({"status": "ok", col: 0.126}, DriveScenario(repeat=1), units).startswith(
+        "ok, but stopped after 0.126 of 1 cycles")
+    assert _status({"status": "ok", col: 1.0}, DriveScenario(repeat=1), units) == "ok"
+    assert _status({"status": "ok", col: 2.2}, DriveScenario(repeat="until-empty"), units) == "ok"
+    assert _status({"status": "failed", "message": "SolverError: x", col: math.nan}, DriveScenario(), units) == \
+        "failed: SolverError: x"

@@ -75,6 +75,17 @@ def plot_drive_trends(res):
     return fig
 
 
+def _status(row, scenario, units) -> str:
+    """'ok', or why the row is short: a failed run's message, or a drive that ended before the
+    cycles asked for (the car lost the trace or the tank could not feed the regulator)."""
+    if row["status"] != "ok":
+        return f"{row['status']}: {row['message']}"
+    done = row.get(f"cycles_completed [{units['cycles_completed']}]", math.nan)
+    if scenario.repeat != "until-empty" and done < float(scenario.repeat) - 1e-9:
+        return f"ok, but stopped after {done:.3g} of {scenario.repeat} cycles (trace lost or tank empty)"
+    return "ok"
+
+
 def _table_block(res):
     units = metric_units(res.scenario)
     metrics = drive_panels(res.scenario) + ("distance_km", "cycles_completed")
@@ -85,7 +96,7 @@ def _table_block(res):
         x = row[res.parameter_column()]
         mark = " (paper)" if np.any(np.isclose(x, res.paper_values)) else ""
         rows.append([f"{x / factor:g}{mark}"] + [row.get(f"{m} [{units[m]}]", math.nan) for m in metrics]
-                    + [row["status"] if row["status"] == "ok" else f"{row['status']}: {row['message']}"])
+                    + [_status(row, res.scenario, units)])
     return ("table", headers, rows)
 
 
