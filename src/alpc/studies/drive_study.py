@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from alpc.errors import ScenarioError
+from alpc.studies.paper_report import _display_factor, _ok, trend_figure
 from alpc.studies.spec import metric_units, scenario_text
 
 #: Studies whose parameter is an input of the car; the input-pressure study is not (see above).
@@ -37,42 +38,12 @@ def drive_panels(scenario) -> tuple[str, ...]:
     return ("Wh_per_km", "air_per_km_g", "rmsse_kmh", "time_outside_band_s")
 
 
-def _ok(res):
-    return res.table[res.table["status"] == "ok"]
-
-
-def _display_factor(res) -> float:
-    from alpc.parameters.units import to_si
-
-    return to_si(f"1 {res.study.unit}", res.study.spec, "") if res.study.unit else 1.0
-
-
 def plot_drive_trends(res):
-    """The drive's metrics against the study parameter: every value as a line, the paper's values
-    as markers."""
-    from alpc.io.figures import pyplot
-
-    plt = pyplot()
+    """The drive's metrics against the study parameter (the paper's values as markers)."""
     units = metric_units(res.scenario)
-    ok = _ok(res)
-    factor = _display_factor(res)
-    x = ok[res.parameter_column()].to_numpy(float) / factor
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
-    for ax, metric in zip(axes.flat, drive_panels(res.scenario)):
-        column = f"{metric} [{units[metric]}]"
-        ax.plot(x, ok[column], "-", color="tab:blue", lw=1, label="values run")
-        paper = ok[np.isclose(ok[res.parameter_column()].to_numpy(float)[:, None],
-                              np.array(res.paper_values)[None, :]).any(axis=1)] if res.paper_values else ok.iloc[:0]
-        ax.plot(paper[res.parameter_column()].to_numpy(float) / factor, paper[column], "o", color="tab:red",
-                label="paper's values")
-        ax.set_ylabel(column)
-        ax.grid(alpha=0.3)
-    for ax in axes[1]:
-        ax.set_xlabel(f"{res.study.title} [{res.study.unit or '-'}]")
-    axes[0, 0].legend(fontsize=8)
-    fig.suptitle(f"{res.study.title} in the car: {scenario_text(res.scenario)} per design", fontsize=10)
-    fig.tight_layout()
-    return fig
+    panels = [(f"{m} [{units[m]}]",) * 2 for m in drive_panels(res.scenario)]
+    return trend_figure(res, panels, f"{res.study.title} in the car: {scenario_text(res.scenario)} per design",
+                        line_label="values run")
 
 
 def _status(row, scenario, units) -> str:

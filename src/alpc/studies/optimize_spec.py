@@ -20,8 +20,8 @@ from alpc.errors import ScenarioError
 from alpc.io.files import read_config
 from alpc.parameters import ParameterSet
 from alpc.simulation import Scenario
-from alpc.studies.spec import (ParameterRange, _flatten, _integer, _load_base, metric_units, parse_range,
-                               parse_run_scenario, settings_table)
+from alpc.studies.spec import (ParameterRange, ScenarioMetrics, _flatten, _integer, _load_base, metric_units,
+                               parse_range, parse_run_scenario, settings_table)
 
 METHODS = ("nsga2", "nsga3", "ga", "auto")
 DIRECTIONS = ("min", "max")
@@ -49,7 +49,7 @@ class Constraint:
 
 
 @dataclass(frozen=True)
-class OptimizeSpec:
+class OptimizeSpec(ScenarioMetrics):
     """A parsed optimisation problem and its settings."""
 
     origin: str
@@ -62,15 +62,6 @@ class OptimizeSpec:
     population: int = 40
     generations: int = 25
     seed: int = 1
-
-    @property
-    def units(self) -> dict[str, str]:
-        """{metric: table unit} of the scenario's metrics (the convertor's or the car's)."""
-        return metric_units(self.scenario)
-
-    def column(self, metric: str) -> str:
-        """The sweep-table header of ``metric``: ``torque_mean [N m]``, ``Wh_per_km [Wh/km]``."""
-        return f"{metric} [{self.units[metric]}]"
 
 
 def suggest_metric(name: str, units=METRIC_UNITS) -> str:

@@ -262,28 +262,34 @@ def plot_curves(res):
     return fig
 
 
-def plot_trends(res):
-    """Averages and variances of torque and speed against the study parameter, fine grid as a line
-    and the paper's values as markers (as the paper's trend figures)."""
+def trend_figure(res, panels, title: str, line_label: str = "fine grid"):
+    """Four table columns against the study parameter (``panels``: (column, axis label) pairs),
+    every value run as a line and the paper's values as markers, as the paper's trend figures."""
     plt = _pyplot()
     ok = _ok(res)
     factor = _display_factor(res)
     x = ok[res.parameter_column()].to_numpy(float) / factor
     xp = np.array(res.paper_values) / factor
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
-    panels = [(MEAN["torque"], "mean torque [N m]"), (MEAN["speed"], "mean speed [r/min]"),
-              (VAR["torque"], "torque variance [(N m)^2]"), (VAR["speed"], "speed variance [(r/min)^2]")]
     for ax, (column, label) in zip(axes.flat, panels):
-        ax.plot(x, ok[column], "-", color="tab:blue", lw=1, label="fine grid")
+        ax.plot(x, ok[column], "-", color="tab:blue", lw=1, label=line_label)
         ax.plot(xp, _at(res, column, res.paper_values), "o", color="tab:red", label="paper's values")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     for ax in axes[1]:
         ax.set_xlabel(f"{res.study.title} [{res.study.unit or '-'}]")
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle(f"{res.study.title}: averages and variances ({res.study.figures_trends} of the paper)", fontsize=10)
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def plot_trends(res):
+    """Averages and variances of torque and speed against the study parameter."""
+    panels = [(MEAN["torque"], "mean torque [N m]"), (MEAN["speed"], "mean speed [r/min]"),
+              (VAR["torque"], "torque variance [(N m)^2]"), (VAR["speed"], "speed variance [(r/min)^2]")]
+    return trend_figure(res, panels, f"{res.study.title}: averages and variances ({res.study.figures_trends} "
+                                     f"of the paper)")
 
 
 def write_study_tables(res, folder: Path) -> None:

@@ -29,8 +29,8 @@ from alpc.parameters import ParameterSet
 from alpc.simulation import Scenario
 from alpc.studies.optimize import from_unit
 from alpc.studies.optimize_spec import check_metric, parse_parameters
-from alpc.studies.spec import (ParameterRange, _integer, _load_base, metric_units, parse_run_scenario,
-                               settings_table)
+from alpc.studies.spec import (ParameterRange, ScenarioMetrics, _integer, _load_base, metric_units,
+                               parse_run_scenario, settings_table)
 
 METHODS = ("sobol", "morris")
 _TABLES = ("sensitivity", "scenario", "drive", "parameters", "metrics")
@@ -43,7 +43,7 @@ class SampleFailure(SolverError):
 
 
 @dataclass(frozen=True)
-class SensitivitySpec:
+class SensitivitySpec(ScenarioMetrics):
     origin: str
     method: str
     base: ParameterSet | None
@@ -55,15 +55,6 @@ class SensitivitySpec:
     second_order: bool = False
     levels: int = 4
     resamples: int = 100
-
-    @property
-    def units(self) -> dict[str, str]:
-        """{metric: table unit} of the scenario's metrics (the convertor's or the car's)."""
-        return metric_units(self.scenario)
-
-    def column(self, metric: str) -> str:
-        """The sweep-table header of ``metric``: ``torque_mean [N m]``, ``Wh_per_km [Wh/km]``."""
-        return f"{metric} [{self.units[metric]}]"
 
 
 @dataclass

@@ -271,6 +271,20 @@ def is_drive(scenario) -> bool:
     return hasattr(scenario, "cycle")
 
 
+class ScenarioMetrics:
+    """For a spec with a ``scenario``: the units and table headers of the metrics its designs report
+    (the convertor's or a drive's), so optimisation and sensitivity specs name them one way."""
+
+    @property
+    def units(self) -> dict[str, str]:
+        """{metric: table unit} of the scenario's metrics."""
+        return metric_units(self.scenario)
+
+    def column(self, metric: str) -> str:
+        """The sweep-table header of ``metric``: ``torque_mean [N m]``, ``Wh_per_km [Wh/km]``."""
+        return f"{metric} [{self.units[metric]}]"
+
+
 def describe_scenario(scenario) -> str:
     """What each design runs, for a console line: "30 s" or "drive wltc-class1 x 1"."""
     if is_drive(scenario):
