@@ -9,7 +9,7 @@ The public API::
 """
 from alpc.version import __version__  # noqa: E402,F401
 
-from alpc._numba_cache import refresh_stale_caches  # noqa: E402
+from alpc.numba_cache import refresh_stale_caches  # noqa: E402
 
 refresh_stale_caches()  # before any compiled module is imported
 

@@ -7,13 +7,11 @@ import dataclasses
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numba import njit
 
 from alpc.version import __version__
 from alpc.errors import ScenarioError
 from alpc.model import layout as L
 from alpc.model.derived import initial_state, input_states, pack
-from alpc.model.system import evaluate
 from alpc.parameters import ParameterSet, load_parameter_set
 from alpc.parameters.schedule import normalise_schedule
 from alpc.results import Result
@@ -67,20 +65,12 @@ class Scenario:
         return asdict(self)
 
 
-@njit(cache=True)
 def _signals_on_samples(t, Y, P, direction, previous, switched):
-    """Evaluate the model at every stored sample with the valve mode that was in force."""
-    n = t.shape[0]
-    sig = np.empty((n, L.N_SIGNALS))
-    dy = np.empty(L.N_STATES)
-    qd = np.empty(L.N_QUAD)
-    Pk = P.copy()
-    for k in range(n):
-        Pk[L.K_MODE_DIRECTION] = direction[k]
-        Pk[L.K_MODE_PREVIOUS] = previous[k]
-        Pk[L.K_MODE_SWITCH_TIME] = switched[k]
-        evaluate(t[k], Y[k], Pk, dy, qd, sig[k])
-    return sig
+    """Evaluate the model at every stored sample with the valve mode that was in force (compiled:
+    solver.callbacks.signals)."""
+    from alpc.solver.compiled import convertor
+
+    return convertor().signals(t, Y, P, direction, previous, switched)
 
 
 def _prepare(parameters, scenario, scenario_options):

@@ -29,24 +29,25 @@ RUN = "import sys; from alpc.cli import main; code = main(sys.argv[1:]); {after}
 NOT_NEEDED = ("numba.np.arraymath", "numba.np.linalg", "numba.typed.typeddict", "scipy.linalg")
 
 
-def _python(code: str, *argv, cwd=None):
-    return subprocess.run([sys.executable, "-c", code, *map(str, argv)], env=ENV, cwd=cwd, capture_output=True,
-                          text=True, timeout=300)
+def _python(code: str, *argv, cwd=None, env=None):
+    return subprocess.run([sys.executable, "-c", code, *map(str, argv)], env=env or ENV, cwd=cwd,
+                          capture_output=True, text=True, timeout=300)
 
 
 def test_cached_code_loads_without_numbas_compiler_and_gives_the_same_files(tmp_path):
-    """solver.cached_loads: a warm ``alpc simulate --no-plot`` loads none of numba's compiler
+    """solver.cached_loads (the numba path, ALPC_NATIVE_IMAGE=0): a warm ``alpc simulate --no-plot`` loads none of numba's compiler
     registries (nor scipy.linalg, which its BLAS check imports), and writes timeseries.csv and
     summary.json byte for byte as a process that refreshed numba's CPU target in full before
     loading anything (numba's own way; the solver's wall time left out of the comparison)."""
     argv = ["simulate", "--duration", "10s", "--no-plot", "--out"]
     show = f"print('loaded:', ','.join(m for m in {NOT_NEEDED!r} if m in sys.modules), file=sys.stderr)"
-    _python(RUN.format(after="pass"), *argv, tmp_path / "warm")  # fills the cache if a test changed it
-    lean = _python(RUN.format(after=show), *argv, tmp_path / "lean")
+    numba_path = dict(ENV, ALPC_NATIVE_IMAGE="0")  # the numba path, which the native image otherwise spares
+    _python(RUN.format(after="pass"), *argv, tmp_path / "warm", env=numba_path)  # fills the cache if a test changed it
+    lean = _python(RUN.format(after=show), *argv, tmp_path / "lean", env=numba_path)
     assert lean.returncode == 0, lean.stderr
     assert lean.stderr.strip().splitlines()[-1] == "loaded:", lean.stderr
     full = _python("from numba.core.registry import cpu_target; cpu_target.target_context.refresh(); "
-                   + RUN.format(after=show), *argv, tmp_path / "full")
+                   + RUN.format(after=show), *argv, tmp_path / "full", env=numba_path)
     assert full.returncode == 0, full.stderr
     assert "numba.np.arraymath" in full.stderr  # the oracle run did take numba's full path
     assert (tmp_path / "lean" / "timeseries.csv").read_bytes() == (tmp_path / "full" / "timeseries.csv").read_bytes()

@@ -21,7 +21,7 @@ SRC = Path(__file__).resolve().parents[2] / "src" / "alpc"
 # Lowest layer first; a unit may import units of lower layers only. Units in one layer are peers
 # and must not import each other. This table is the one in docs/architecture.md.
 LAYERS = [
-    ("errors", "version", "_numba_cache"),
+    ("errors", "version", "numba_cache"),
     ("io",),
     ("physics", "parameters"),
     ("model",),

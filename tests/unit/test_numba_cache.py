@@ -1,6 +1,6 @@
-"""The numba cache guard (alpc._numba_cache): numba keys a cache on the function's own file, so
+"""The numba cache guard (alpc.numba_cache): numba keys a cache on the function's own file, so
 a change in a callee's file must drop the callers' caches. Oracle: files on disk before/after."""
-from alpc import _numba_cache
+from alpc import numba_cache
 
 
 def test_changed_sources_drop_cache_files_and_unchanged_keep_them(tmp_path, monkeypatch):
@@ -12,17 +12,17 @@ def test_changed_sources_drop_cache_files_and_unchanged_keep_them(tmp_path, monk
     other = cache / "unrelated.f-1.py311.nbi"
     for f in [*stale, other]:
         f.write_text("cached")
-    monkeypatch.setattr(_numba_cache, "_compiled_sources", lambda: [source])
-    monkeypatch.setattr(_numba_cache, "_stamp_paths", lambda: [tmp_path / "ro" / "stamp", tmp_path / "stamp"])
+    monkeypatch.setattr(numba_cache, "_compiled_sources", lambda: [source])
+    monkeypatch.setattr(numba_cache, "_stamp_paths", lambda: [tmp_path / "ro" / "stamp", tmp_path / "stamp"])
     (tmp_path / "ro").write_text("a file, so the first stamp folder cannot be made (read-only install)")
 
-    _numba_cache.refresh_stale_caches()  # no stamp yet: treated as changed
+    numba_cache.refresh_stale_caches()  # no stamp yet: treated as changed
     assert not any(f.exists() for f in stale) and other.exists()
     assert (tmp_path / "stamp").exists()  # recorded in the fallback place
     for f in stale:
         f.write_text("fresh")
-    _numba_cache.refresh_stale_caches()  # nothing changed: caches kept
+    numba_cache.refresh_stale_caches()  # nothing changed: caches kept
     assert all(f.exists() for f in stale)
     source.write_text("x = 2\n")
-    _numba_cache.refresh_stale_caches()  # a source changed: its caches go
+    numba_cache.refresh_stale_caches()  # a source changed: its caches go
     assert not any(f.exists() for f in stale) and other.exists()

@@ -6,9 +6,7 @@ the packed parameters (with the valve mode slots), then scratch space for the si
 callback allocates.
 """
 import numpy as np
-from llvmlite import ir
-from numba import carray, cfunc, njit, types
-from numba.extending import intrinsic
+from numba import carray, cfunc, types
 
 from alpc.solver import cached_loads
 from alpc.solver import sundials as _sundials
@@ -46,47 +44,69 @@ def root(t, y, gout, user_data):
     return 0
 
 
-# --- the output loop, compiled too: Python is crossed only at valve events -----------------
-@intrinsic
-def _voidptr(typingctx, address):
-    """An integer address as a void pointer."""
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], ir.IntType(8).as_pointer())
-    return types.voidptr(types.uintp), codegen
-
-
-@intrinsic
-def _doubleptr(typingctx, address):
-    """An integer address as a pointer to double."""
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], ir.DoubleType().as_pointer())
-    return types.CPointer(types.double)(types.uintp), codegen
-
+# --- the output loop and the signals at the samples, compiled too ---------------------------
+# Both are C functions over plain pointers, like rhs and root, so that Python calls them through
+# ctypes whether they come from numba or from the native image (solver.native_image), which
+# loads these same four functions' machine code without importing numba.
+_dptr = types.CPointer(types.double)
+advance_signature = types.intc(types.voidptr, types.voidptr, _dptr, _dptr, types.int64, types.CPointer(types.int64),
+                               _dptr, types.int64, _dptr, _dptr, _dptr, _dptr)
+signals_signature = types.void(types.int64, _dptr, _dptr, types.int64, _dptr, _dptr, _dptr, _dptr, _dptr, _dptr)
 
 _cvode = types.ExternalFunction(
     "CVode", types.intc(types.voidptr, types.double, types.voidptr, types.CPointer(types.double), types.intc))
 
 
-@njit(cache=True)
-def advance(mem_address, y_address, t_return, t_out, k, Y, direction, previous, switched, P):
-    """Call CVode for the output times t_out[k:], storing states and valve modes, until the end
-    or until CVode returns anything but success (root, stop time or failure).
-    Returns (flag, next k); the time CVode stopped at is left in t_return[0]. The number of
-    states stored is Y's width, so a composed model with more states uses the same loop."""
-    mem = _voidptr(mem_address)
-    yv = _voidptr(y_address)
-    n_states = Y.shape[1]
-    y = carray(_nv_data(yv), (n_states,))
-    tp = _doubleptr(t_return.ctypes.data)
-    n = t_out.shape[0]
+@cfunc(advance_signature, cache=True)
+def advance(mem, yv, t_return, t_out_p, n, k_io, Y_p, n_stored, direction_p, previous_p, switched_p, P_p):
+    """Call CVode for the output times t_out[k:] (``k = k_io[0]``, ``n`` times in all), storing
+    the states (the first ``n_stored`` entries of CVODE's vector: the width of ``Y``, so a
+    composed model with more states uses the same loop) and the valve modes, until the end or
+    until CVode returns anything but success (root, stop time or failure). Returns the flag and
+    leaves the next k in ``k_io[0]`` and the time CVode stopped at in ``t_return[0]``."""
+    t_out = carray(t_out_p, (n,))
+    Y = carray(Y_p, (n, n_stored))
+    direction = carray(direction_p, (n,))
+    previous = carray(previous_p, (n,))
+    switched = carray(switched_p, (n,))
+    P = carray(P_p, (L.N_PARAMS,))
+    y = carray(_nv_data(yv), (n_stored,))
+    k = k_io[0]
     while k < n:
-        flag = _cvode(mem, t_out[k], yv, tp, CV_NORMAL)
+        flag = _cvode(mem, t_out[k], yv, t_return, CV_NORMAL)
         if flag != CV_SUCCESS:
-            return flag, k
-        for i in range(n_states):
+            k_io[0] = k
+            return flag
+        for i in range(n_stored):
             Y[k, i] = y[i]
         direction[k] = P[L.K_MODE_DIRECTION]
         previous[k] = P[L.K_MODE_PREVIOUS]
         switched[k] = P[L.K_MODE_SWITCH_TIME]
         k += 1
-    return CV_SUCCESS, k
+    k_io[0] = k
+    return CV_SUCCESS
+
+
+@cfunc(signals_signature, cache=True)
+def signals(n, t_p, Y_p, n_stored, P_p, direction_p, previous_p, switched_p, scratch_p, out_p):
+    """Evaluate the model at each of the ``n`` stored samples with the valve mode that was in
+    force there, writing the derived signals (layout.SIGNALS) row by row into ``out``.
+    ``scratch`` holds N_PARAMS + N_STATES + N_QUAD doubles (no allocation here)."""
+    t = carray(t_p, (n,))
+    Y = carray(Y_p, (n, n_stored))
+    P = carray(P_p, (L.N_PARAMS,))
+    direction = carray(direction_p, (n,))
+    previous = carray(previous_p, (n,))
+    switched = carray(switched_p, (n,))
+    scratch = carray(scratch_p, (L.N_PARAMS + L.N_STATES + L.N_QUAD,))
+    out = carray(out_p, (n, L.N_SIGNALS))
+    Pk = scratch[:L.N_PARAMS]
+    dy = scratch[L.N_PARAMS:L.N_PARAMS + L.N_STATES]
+    qd = scratch[L.N_PARAMS + L.N_STATES:]
+    for i in range(L.N_PARAMS):
+        Pk[i] = P[i]
+    for k in range(n):
+        Pk[L.K_MODE_DIRECTION] = direction[k]
+        Pk[L.K_MODE_PREVIOUS] = previous[k]
+        Pk[L.K_MODE_SWITCH_TIME] = switched[k]
+        evaluate(t[k], Y[k], Pk, dy, qd, out[k])

@@ -97,10 +97,16 @@ class _Cvode:
     """One CVODE instance over a given buffer; frees its C memory on close."""
 
     def __init__(self, y0, buffer, rtol, atol, max_steps, first_step, t0=0.0, system=CONVERTOR):
-        import importlib
-
-        _callbacks = importlib.import_module(system.callbacks)
+        from alpc.solver import compiled
         from alpc.solver import sundials as _sundials
+
+        if system.callbacks == CONVERTOR.callbacks:  # the image or numba, whichever loads faster
+            rhs, root = compiled.convertor().rhs, compiled.convertor().root
+        else:
+            import importlib
+
+            module = importlib.import_module(system.callbacks)
+            rhs, root = module.rhs.address, module.root.address
 
         self.libs = libs = _sundials.libraries()
         self.cv = libs["cvode"]
@@ -126,14 +132,14 @@ class _Cvode:
         cv, mem = self.cv, self.mem
         direction = (ctypes.c_int * 1)(1)  # the trigger counts only when rising through zero
         checks = [
-            ("CVodeInit", cv.CVodeInit(mem, _callbacks.rhs.address, t0, self.y)),
+            ("CVodeInit", cv.CVodeInit(mem, rhs, t0, self.y)),
             ("CVodeSVtolerances", cv.CVodeSVtolerances(mem, rtol, self.atol)),
             ("CVodeSetLinearSolver", cv.CVodeSetLinearSolver(mem, self.LS, self.A)),
             ("CVodeSetUserData", cv.CVodeSetUserData(mem, buffer.ctypes.data)),
             ("CVodeSetMaxNumSteps", cv.CVodeSetMaxNumSteps(mem, max_steps)),
             ("CVodeSetInitStep", cv.CVodeSetInitStep(mem, first_step)),
             ("CVodeSetMaxStep", cv.CVodeSetMaxStep(mem, system.max_step)),
-            ("CVodeRootInit", cv.CVodeRootInit(mem, 1, _callbacks.root.address)),
+            ("CVodeRootInit", cv.CVodeRootInit(mem, 1, root)),
             ("CVodeSetRootDirection", cv.CVodeSetRootDirection(mem, direction)),
         ]
         cv.CVodeSetNoInactiveRootWarn(mem)
@@ -266,10 +272,8 @@ class Integrator:
     def __init__(self, packed_parameters: np.ndarray, y0: np.ndarray, t0: float = 0.0, rtol: float = 1e-6,
                  atol_scale: float = 1e-6, max_steps: int = 200_000, first_step: float = 1e-7,
                  system: CompiledSystem = CONVERTOR, buffer: np.ndarray | None = None):
-        from alpc.solver.callbacks import N_BUFFER
-
         if buffer is None:
-            buffer = np.zeros(N_BUFFER)
+            buffer = np.zeros(L.N_PARAMS + L.N_SIGNALS)  # as callbacks.N_BUFFER: parameters, then signal scratch
             buffer[:L.N_PARAMS] = packed_parameters
         self.buffer, self.system = buffer, system
         self.P = self.buffer[:L.N_PARAMS]
@@ -301,8 +305,9 @@ class Integrator:
     def advance(self, t_out, Y, direction, previous, switched) -> None:
         """Integrate to every time of ``t_out``, writing states and valve modes into row k of
         ``Y``, ``direction``, ``previous`` and ``switched``; raises SolverError on failure."""
-        from alpc.solver.callbacks import advance
+        from alpc.solver.compiled import convertor
 
+        advance = convertor().advance  # the output loop is the same machine code for every model
         solver, P, n_out, k = self.solver, self.P, len(t_out), 0
         while k < n_out:
             flag, k = advance(solver.mem.value, solver.y, self._t_return, t_out, k, Y, direction, previous,

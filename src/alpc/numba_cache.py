@@ -51,10 +51,20 @@ def _cache_dirs(source: Path) -> set[Path]:
     return dirs
 
 
+_DIGEST: dict = {}
+
+
+def sources_digest(fresh: bool = False) -> str:
+    """The hash of the sources of all compiled code (read once per process unless ``fresh``)."""
+    if fresh or "sources" not in _DIGEST:
+        _DIGEST["sources"] = hashlib.sha256(b"".join(f.read_bytes() for f in _compiled_sources())).hexdigest()
+    return _DIGEST["sources"]
+
+
 def refresh_stale_caches() -> None:
     """Drop the compiled modules' cache files when any of their sources changed (one hash when not)."""
     files = _compiled_sources()
-    digest = hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()
+    digest = sources_digest(fresh=True)
     stamps = _stamp_paths()
     for stamp in stamps:
         try:
