@@ -119,38 +119,163 @@ def _title(result, summary) -> str:
     return title
 
 
-def _detail_axes(result, axes, reversals):
-    """The five panels of the overview (torque, speed, oil and air pressures, piston and valve)."""
-    plot_signals(result, ["output_torque"], ax=axes[0])
-    axes[0].set_ylabel("output torque [N m]")
-    plot_signals(result, ["motor_speed"], ax=axes[1])
-    axes[1].set_ylabel("motor speed [r/min]")
-    plot_signals(result, ["oil_pressure_A1", "oil_pressure_A2", "delivery_pressure"], ax=axes[2])
-    axes[2].set_ylabel("oil pressure [MPa gauge]")
-    plot_signals(result, ["air_pressure_1", "air_pressure_2"], ax=axes[3])
-    axes[3].set_ylabel("air pressure [MPa abs]")
-    ax_x = axes[4]
-    plot_signals(result, ["piston_position"], ax=ax_x)
-    ax_x.set_ylabel("piston position [mm]")
-    ax_v = ax_x.twinx()
-    ax_v.step(result.t, result.signals["valve_direction"], where="post", color="tab:red", lw=0.8,
-              label="valve_direction")
-    ax_v.set_ylabel("valve direction [-]")
-    ax_v.set_ylim(-1.5, 1.5)
-    span = (float(result.t[0]), float(result.t[-1]))
-    for ax in axes:
-        ax.grid(alpha=0.3)
-        if len(ax.get_lines()) > 1:
-            ax.legend(loc="upper right", fontsize=8)
-        if reversals:
-            for r in result.reversal_times:
-                if span[0] <= r <= span[1]:
-                    ax.axvline(r, color="0.6", lw=0.5, ls=":")
-        ax.set_xlim(*span)
-    axes[-1].set_xlabel("time [s]")
+#: The overview's five panels: y label and the signals each draws (in display units), top to bottom.
+PANELS = (("output torque [N m]", ("output_torque",)), ("motor speed [r/min]", ("motor_speed",)),
+          ("oil pressure [MPa gauge]", ("oil_pressure_A1", "oil_pressure_A2", "delivery_pressure")),
+          ("air pressure [MPa abs]", ("air_pressure_1", "air_pressure_2")),
+          ("piston position [mm]", ("piston_position",)))
+
+#: Resolution of a saved overview [dots per inch]: 11 x 12 in become 1210 x 1320 pixels.
+SAVE_DPI = 110
+
+#: zlib level of the saved PNG: level 1 takes half the time of the default 6 for a file about
+#: the same size (the figure is opaque, so it is saved as RGB, without an alpha channel)
+PNG_COMPRESSION = 1
+
+#: Ticks made per axis before the data is known (an axis shows at most about ten).
+TICKS_AHEAD = 14
 
 
-def plot_overview(result, path=None, reversals=True, summary=None, detail=None):
+class OverviewSkeleton:
+    """The overview figure without its data: axes, labels, grids, legends, empty lines, margins.
+
+    None of it depends on the run except the layout (``long_run``: whole run on top and detail
+    below), so the figure's process builds it while the run is simulated (and :meth:`warm` lays
+    it out once: ticks and font caches made); :meth:`fill` then only puts the data in. Every
+    overview is drawn this way, so one built ahead and one built on the spot give the same PNG."""
+
+    def __init__(self, long_run: bool, dpi: float | None = None):
+        plt = _pyplot()
+        self.long_run, self.filled, self.top = bool(long_run), False, []
+        if not long_run:
+            fig, axes = plt.subplots(5, 1, figsize=(11, 12), sharex=True, dpi=dpi)
+            axes = list(axes)
+        else:
+            fig = plt.figure(figsize=(11, 16), dpi=dpi)
+            grid = fig.add_gridspec(8, 1, height_ratios=[1, 1, 0.25, 1, 1, 1, 1, 1])
+            top = [fig.add_subplot(grid[0])]
+            top.append(fig.add_subplot(grid[1], sharex=top[0]))
+            for ax, name, label in zip(top, ["output_torque", "motor_speed"],
+                                       ["output torque [N m]", "motor speed [r/min]"]):
+                self.top.append((ax, ax.plot([], [], label=name, lw=0.9)[0]))
+                ax.set_ylabel(label)
+                ax.grid(alpha=0.3)
+            top[0].set_title(" ", fontsize=9)
+            top[1].set_xlabel("time [s]")
+            top[0].tick_params(labelbottom=False)
+            axes = [fig.add_subplot(grid[3])]
+            axes += [fig.add_subplot(grid[i], sharex=axes[0]) for i in range(4, 8)]
+            axes[0].set_title(" ", fontsize=9)
+            for ax in axes[:-1]:
+                ax.tick_params(labelbottom=False)
+        self.fig, self.panels = fig, []
+        for ax, (label, names) in zip(axes, PANELS):
+            self.panels.append((ax, {name: ax.plot([], [], label=name, lw=0.9)[0] for name in names}))
+            ax.set_ylabel(label)
+        ax_v = axes[4].twinx()
+        self.valve = ax_v.step([], [], where="post", color="tab:red", lw=0.8, label="valve_direction")[0]
+        ax_v.set_ylabel("valve direction [-]")
+        ax_v.set_ylim(-1.5, 1.5)
+        for ax, lines in self.panels:
+            ax.grid(alpha=0.3)
+            if len(lines) > 1:
+                ax.legend(loc="upper right", fontsize=8)
+        axes[-1].set_xlabel("time [s]")
+        fig.suptitle(" ", fontsize=10)
+        # fixed margins instead of tight_layout, which draws the figure once more (0.15-0.3 s)
+        fig.subplots_adjust(left=0.08, right=0.93, bottom=0.045 if not long_run else 0.035,
+                            top=0.955 if not long_run else 0.945, hspace=0.12 if not long_run else 0.25)
+
+    def warm(self) -> None:
+        """Lay the empty figure out once without rendering it, and make each axis's ticks, so the
+        draw after :meth:`fill` finds fonts and tick artists made (about 0.3 s of a first draw).
+        Ticks are copies of an axis's first tick whenever they are made, so this changes no pixel."""
+        self.fig.draw_without_rendering()
+        for ax in self.fig.axes:
+            ax.xaxis.get_major_ticks(TICKS_AHEAD)
+            ax.yaxis.get_major_ticks(TICKS_AHEAD)
+
+    def fill(self, result, summary=None, detail=None, reversals=True):
+        """Put the run in (see :func:`plot_overview`); returns the figure. Only once."""
+        if self.filled:
+            raise RuntimeError("an OverviewSkeleton is filled only once")
+        self.filled = True
+        if not self.long_run:
+            self._fill_panels(for_display(result), reversals)
+        else:
+            whole = for_display(result)
+            stats = result.summary() if summary is None else summary
+            rev = [r for r in result.reversal_times if r <= float(result.t[-1])]
+            centres = [0.5 * (rev[2 * j] + rev[2 * j + 2]) for j in range(1, (len(rev) - 1) // 2)]
+            for (ax, line), key in zip(self.top, ["torque", "speed"]):
+                line.set_data(whole.t, whole.display(line.get_label())[0])
+                means = stats.get(f"cycle_means_{key}") or []
+                if means and len(means) == len(centres):  # the trend a band of cycles hides
+                    ax.plot(centres, means, color="tab:orange", lw=1.2, label="mean of each cycle")
+                    ax.legend(loc="upper right", fontsize=8)
+                ax.relim()
+                ax.autoscale_view(scalex=False)
+                ax.set_xlim(float(whole.t[0]), float(whole.t[-1]))
+            self.top[0][0].set_title(f"whole run, {float(result.t[-1]):g} s", fontsize=9)
+            part = for_display(detail if detail is not None else last_cycles(result))
+            self.panels[0][0].set_title(f"detail: the last cycles, {float(part.t[0]):.4g}-{float(part.t[-1]):.4g} s",
+                                        fontsize=9)
+            self._fill_panels(part, reversals)
+        self.fig.suptitle(_title(result, summary), fontsize=10)
+        return self.fig
+
+    def _fill_panels(self, result, reversals):
+        from matplotlib.collections import LineCollection
+
+        for _, lines in self.panels:
+            for name, line in lines.items():
+                line.set_data(result.t, result.display(name)[0])
+        self.valve.set_data(result.t, result.signals["valve_direction"])
+        span = (float(result.t[0]), float(result.t[-1]))
+        marks = [r for r in result.reversal_times if span[0] <= r <= span[1]] if reversals else []
+        for ax, _ in self.panels:
+            ax.relim()
+            ax.autoscale_view(scalex=False)
+            if marks:  # one collection per panel, not a line per reversal: the same dotted lines
+                ax.add_collection(LineCollection([[(r, 0.0), (r, 1.0)] for r in marks], colors="0.6",
+                                                 linewidths=0.5, linestyles=":", transform=ax.get_xaxis_transform()),
+                                  autolim=False)
+            ax.set_xlim(*span)
+
+
+def overview_skeleton(long_run: bool, dpi: float | None = SAVE_DPI, warm: bool = True) -> OverviewSkeleton:
+    """An :class:`OverviewSkeleton` built ahead of its data (for :func:`plot_overview`'s ``prepared``),
+    warmed up unless ``warm`` is false."""
+    skeleton = OverviewSkeleton(long_run, dpi=dpi)
+    if warm:
+        skeleton.warm()
+    return skeleton
+
+
+def save_png(fig, path) -> None:
+    """``fig`` as an RGB PNG at :data:`SAVE_DPI`: the pixels matplotlib's ``savefig`` gives (an opaque
+    figure's alpha is 255 everywhere, so it is left out), compressed at :data:`PNG_COMPRESSION`."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image, PngImagePlugin
+
+    if fig.dpi != SAVE_DPI:
+        fig.set_dpi(SAVE_DPI)
+    canvas = FigureCanvasAgg(fig) if not isinstance(fig.canvas, FigureCanvasAgg) else fig.canvas
+    canvas.draw()
+    image = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
+    info = PngImagePlugin.PngInfo()
+    info.add_text("Software", f"Matplotlib version{_matplotlib_version()}, https://matplotlib.org/")
+    image.convert("RGB").save(path, format="png", compress_level=PNG_COMPRESSION, pnginfo=info,
+                              dpi=(SAVE_DPI, SAVE_DPI))
+
+
+def _matplotlib_version() -> str:
+    import matplotlib
+
+    return matplotlib.__version__
+
+
+def plot_overview(result, path=None, reversals=True, summary=None, detail=None, prepared=None):
     """Torque and speed over time (as the paper's Figures 7-8), chamber pressures, piston position
     and valve direction, stacked on a shared time axis. Saves to ``path`` if given; returns the figure.
 
@@ -158,48 +283,19 @@ def plot_overview(result, path=None, reversals=True, summary=None, detail=None):
     sample at the figure's resolution. A run longer than :data:`LONG_RUN_S` gets torque and speed
     of the whole run on top and the five panels for its last two cycles below (``detail``: a
     full-resolution Result of that part, when ``result`` holds only an envelope). ``summary``:
-    the run's summary for the title (default ``result.summary()``).
+    the run's summary for the title (default ``result.summary()``). ``prepared``: an
+    :class:`OverviewSkeleton` built ahead (the figure's process does); one of the other layout,
+    or used already, is set aside and a new one built.
     """
     plt = _pyplot()
-    title = _title(result, summary)
     long_run = float(result.t[-1] - result.t[0]) > LONG_RUN_S
-    if not long_run:
-        fig, axes = plt.subplots(5, 1, figsize=(11, 12), sharex=True)
-        _detail_axes(for_display(result), axes, reversals)
-    else:
-        fig = plt.figure(figsize=(11, 16))
-        grid = fig.add_gridspec(8, 1, height_ratios=[1, 1, 0.25, 1, 1, 1, 1, 1])
-        whole = for_display(result)
-        top = [fig.add_subplot(grid[0])]
-        top.append(fig.add_subplot(grid[1], sharex=top[0]))
-        stats = result.summary() if summary is None else summary
-        rev = [r for r in result.reversal_times if r <= float(result.t[-1])]
-        centres = [0.5 * (rev[2 * j] + rev[2 * j + 2]) for j in range(1, (len(rev) - 1) // 2)]
-        for ax, name, key, label in zip(top, ["output_torque", "motor_speed"], ["torque", "speed"],
-                                        ["output torque [N m]", "motor speed [r/min]"]):
-            plot_signals(whole, [name], ax=ax, label_prefix="")
-            means = stats.get(f"cycle_means_{key}") or []
-            if means and len(means) == len(centres):  # the trend a band of cycles hides
-                ax.plot(centres, means, color="tab:orange", lw=1.2, label="mean of each cycle")
-                ax.legend(loc="upper right", fontsize=8)
-            ax.set_ylabel(label)
-            ax.grid(alpha=0.3)
-            ax.set_xlim(float(whole.t[0]), float(whole.t[-1]))
-        top[0].set_title(f"whole run, {float(result.t[-1]):g} s", fontsize=9)
-        top[1].set_xlabel("time [s]")
-        part = for_display(detail if detail is not None else last_cycles(result))
-        axes = [fig.add_subplot(grid[3])]
-        axes += [fig.add_subplot(grid[i], sharex=axes[0]) for i in range(4, 8)]
-        axes[0].set_title(f"detail: the last cycles, {float(part.t[0]):.4g}-{float(part.t[-1]):.4g} s", fontsize=9)
-        _detail_axes(part, axes, reversals)
-        for ax in axes[:-1]:
-            ax.tick_params(labelbottom=False)
-        top[0].tick_params(labelbottom=False)
-    fig.suptitle(title, fontsize=10)
-    # fixed margins instead of tight_layout, which draws the figure once more (0.15-0.3 s)
-    fig.subplots_adjust(left=0.08, right=0.93, bottom=0.045 if not long_run else 0.035,
-                        top=0.955 if not long_run else 0.945, hspace=0.12 if not long_run else 0.25)
+    skeleton = prepared
+    if skeleton is None or skeleton.long_run != long_run or skeleton.filled:
+        if skeleton is not None and not skeleton.filled:
+            plt.close(skeleton.fig)
+        skeleton = OverviewSkeleton(long_run, dpi=SAVE_DPI if path is not None else None)
+    fig = skeleton.fill(result, summary=summary, detail=detail, reversals=reversals)
     if path is not None:
-        fig.savefig(path, dpi=110)
+        save_png(fig, path)
         plt.close(fig)
     return fig

@@ -56,12 +56,32 @@ def test_cached_code_loads_without_numbas_compiler_and_gives_the_same_files(tmp_
     assert summaries[0] == summaries[1]
 
 
+def _checked_overview(result, path, prepared=None, **kwargs):
+    """plot_overview in the child, after checking the skeleton it was given (the test's oracle for
+    "built ahead, right layout, warmed up"): a failure here is the parent's FigureError."""
+    from alpc.plotting import LONG_RUN_S, TICKS_AHEAD, OverviewSkeleton, plot_overview
+
+    long_run = float(result.t[-1] - result.t[0]) > LONG_RUN_S
+    if not isinstance(prepared, OverviewSkeleton) or prepared.filled or prepared.long_run != long_run:
+        raise ValueError(f"prepared = {prepared!r} must be an unused skeleton with long_run = {long_run}")
+    if len(prepared.fig.axes) != (8 if long_run else 6):  # (2 whole-run +) 5 panels + the valve's twin
+        raise ValueError(f"the skeleton has {len(prepared.fig.axes)} axes")
+    if any(len(ax.yaxis.majorTicks) < TICKS_AHEAD for ax in prepared.fig.axes):
+        raise ValueError("the skeleton was not warmed up (its ticks are not made)")
+    return plot_overview(result, path, prepared=prepared, **kwargs)
+
+
 @pytest.mark.parametrize("duration", [10.0, 70.0])
-def test_the_figure_drawn_by_the_child_is_the_one_drawn_here(duration, tmp_path):
-    """recording.record with a FigureProcess (matplotlib in a forked child, the data pickled to
-    it) against record drawing in this process: the same overview.png byte for byte, for a
-    short run and a long one (> plotting.LONG_RUN_S, whole run and detail panels); the other
-    files too."""
+def test_the_figure_drawn_by_the_child_is_the_one_drawn_here(duration, tmp_path, monkeypatch):
+    """recording.record with the command's FigureProcess (matplotlib in a forked child, which
+    builds and warms the overview's skeleton from simulate._figure_ahead before the data comes,
+    the data pickled to it) against record drawing in this process (the skeleton built on the
+    spot, never warmed): the same overview.png byte for byte, for a short run and a long one
+    (> plotting.LONG_RUN_S, whole run and detail panels); the other files too. The child's job
+    first checks it was given an unused, warmed skeleton of the run's layout (_checked_overview)."""
+    from types import SimpleNamespace
+
+    from alpc.cli.simulate import _figure_ahead
     from alpc.recording import record
     from alpc.simulation import Scenario
 
@@ -69,12 +89,29 @@ def test_the_figure_drawn_by_the_child_is_the_one_drawn_here(duration, tmp_path)
     here.mkdir()
     child.mkdir()
     record("paper", Scenario(duration=duration), here, plot=True)
-    with FigureProcess(fork=True) as figure:
+    monkeypatch.setattr("alpc.recording.plot_overview", _checked_overview)  # the child is a fork: it has it
+    prepare = _figure_ahead(SimpleNamespace(duration=f"{duration:g}s"))
+    assert prepare[1] == (duration > 60.0,)
+    with FigureProcess(fork=True, preload=("alpc.plotting",), prepare=prepare) as figure:
         assert figure.forked
         record("paper", Scenario(duration=duration), child, plot=True, figure=figure)
     png = (here / "overview.png").read_bytes()
     assert len(png) > 10_000 and png == (child / "overview.png").read_bytes()
     assert (here / "timeseries.csv").read_bytes() == (child / "timeseries.csv").read_bytes()
+
+
+def test_no_skeleton_ahead_for_a_bad_duration(tmp_path, capsys):
+    """simulate._figure_ahead gives nothing to prepare when --duration is not a time, and the command
+    still refuses it with its one line of the error rule (exit 2), nothing written."""
+    from types import SimpleNamespace
+
+    from alpc.cli.simulate import _figure_ahead
+
+    assert _figure_ahead(SimpleNamespace(duration="ten")) is None
+    code = cli.main(["simulate", "--duration", "ten", "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.strip() == "alpc: error: --duration = 'ten' must be a time such as 20s or 500ms", err
+    assert list(tmp_path.iterdir()) == []
 
 
 def _broken_figure(result, path, **kwargs):

@@ -66,11 +66,25 @@ def _cmd_simulate(args) -> int:
     # first of all: the figure's process imports matplotlib on the other core while this one
     # loads the parameters and numba and simulates (docs/architecture.md, "Start-up")
     drawing = ("alpc.plotting", "alpc.results")  # what the job unpickles and runs
-    with (nullcontext() if args.no_plot else FigureProcess(preload=drawing)) as figure:
+    with (nullcontext() if args.no_plot else FigureProcess(preload=drawing, prepare=_figure_ahead(args))) as figure:
         try:
             return _simulate(args, figure)
         except FigureError as exc:
             raise FigureError(f"{exc}; nothing was written (--no-plot writes the run without the figure)") from None
+
+
+def _figure_ahead(args):
+    """What the figure's process makes before the data comes: the overview's axes, whose layout
+    depends only on the duration (a long run has the whole run on top); nothing if --duration is
+    not valid (the run stops at it, with its error in its turn)."""
+    from alpc.errors import AlpcError
+    from alpc.plotting import LONG_RUN_S, overview_skeleton
+
+    try:
+        duration = time_value(args.duration, "--duration")
+    except AlpcError:
+        return None
+    return overview_skeleton, (duration > LONG_RUN_S,)
 
 
 def _simulate(args, figure) -> int:

@@ -5,7 +5,9 @@ on top of about 0.6 s loading and running the simulation, all on one core. :clas
 forks at the start of the command: the child imports matplotlib (:func:`alpc.io.figures.pyplot`)
 while the parent loads numba and simulates, then receives one drawing job (a function and its
 picklable arguments, plain arrays and dicts) through a pipe, runs it and reports back. The
-parent waits for it before it puts its files in place.
+parent waits for it before it puts its files in place. What does not depend on the data (the
+figure's axes, labels and a first layout: ``prepare``) is made by the child before the data comes,
+and given to the job as its ``prepared`` argument.
 
 The rules that keep this safe:
 
@@ -50,11 +52,16 @@ class FigureProcess:
     """A child process that imports matplotlib (and the modules named in ``preload``) now and
     runs one drawing job later.
 
+    ``prepare``: ``(function, args)`` the child calls right after its imports, while it waits for
+    the job; what it returns is passed to the job as the keyword ``prepared``. Without a child it
+    is not called (the job then makes what it needs itself), nor if it fails (the job makes it
+    again and reports the failure as its own).
+
     ``submit(function, *args, name=..., **kwargs)`` hands it the job; ``wait()`` blocks until
     the job is done (raises FigureError if it failed); ``close()`` (also on leaving a ``with``
     block) ends the child whatever its state. ``forked`` says whether a child runs the job."""
 
-    def __init__(self, fork: bool | None = None, preload: tuple[str, ...] = ()):
+    def __init__(self, fork: bool | None = None, preload: tuple[str, ...] = (), prepare=None):
         self.pid, self.job_fd, self.reply_fd, self.forked = None, None, None, False
         self.writer, self.pending, self.name = None, None, "the figure"
         if not (_fork_pays() if fork is None else fork):
@@ -74,7 +81,7 @@ class FigureProcess:
         if pid == 0:  # the child: never returns
             os.close(job_write)
             os.close(reply_read)
-            _child(job_read, reply_write, preload)
+            _child(job_read, reply_write, preload, prepare)
         os.close(job_read)
         os.close(reply_write)
         self.pid, self.job_fd, self.reply_fd, self.forked = pid, job_write, reply_read, True
@@ -175,12 +182,22 @@ def _run(function, args, kwargs):
     return ""
 
 
+def _prepare(prepare):
+    """What ``prepare`` makes, or None if it fails: the job then makes it itself, and a failure
+    that is not a passing one is reported once, by the job, as its own."""
+    function, args = prepare
+    try:
+        return function(*args)
+    except Exception:
+        return None
+
+
 def _line(exc: BaseException, prefix: str = "") -> str:
     return " ".join(f"{prefix}{type(exc).__name__}: {str(exc) or 'no message'}".split())
 
 
-def _child(job_fd: int, reply_fd: int, preload: tuple[str, ...]) -> None:
-    """The forked child's whole life: import matplotlib, read one job, run it, reply, exit."""
+def _child(job_fd: int, reply_fd: int, preload: tuple[str, ...], prepare) -> None:
+    """The forked child's whole life: import matplotlib, prepare, read one job, run it, reply, exit."""
     code = 1
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
@@ -193,6 +210,7 @@ def _child(job_fd: int, reply_fd: int, preload: tuple[str, ...]) -> None:
                 importlib.import_module(module)
         except Exception as exc:  # reported as the job's failure, once there is a job
             failure = _line(exc, "the drawing modules could not be loaded: ")
+        prepared = _prepare(prepare) if prepare is not None and not failure else None
         data = _read_all(job_fd)
         if data:  # no job (the parent closed the pipe without one): nothing to do
             if not failure:
@@ -201,6 +219,8 @@ def _child(job_fd: int, reply_fd: int, preload: tuple[str, ...]) -> None:
                 except Exception as exc:
                     failure = _line(exc, "the job could not be read: ")
                 else:
+                    if prepare is not None:
+                        kwargs = dict(kwargs, prepared=prepared)
                     failure = _run(function, args, kwargs)
             _write_all(reply_fd, pickle.dumps(failure))
         code = 0
