@@ -132,8 +132,8 @@ SAVE_DPI = 110
 #: the same size (the figure is opaque, so it is saved as RGB, without an alpha channel)
 PNG_COMPRESSION = 1
 
-#: Ticks made per axis before the data is known (an axis shows at most about ten).
-TICKS_AHEAD = 14
+#: Ticks made per visible axis before the data is known (the overview's axes show 5 to 10).
+TICKS_AHEAD = 10
 
 
 class OverviewSkeleton:
@@ -186,14 +186,22 @@ class OverviewSkeleton:
         fig.subplots_adjust(left=0.08, right=0.93, bottom=0.045 if not long_run else 0.035,
                             top=0.955 if not long_run else 0.945, hspace=0.12 if not long_run else 0.25)
 
-    def warm(self) -> None:
-        """Lay the empty figure out once without rendering it, and make each axis's ticks, so the
-        draw after :meth:`fill` finds fonts and tick artists made (about 0.3 s of a first draw).
-        Ticks are copies of an axis's first tick whenever they are made, so this changes no pixel."""
+    def warm(self, until=None) -> bool:
+        """Make each visible axis's ticks, then lay the empty figure out once without rendering it,
+        so the draw after :meth:`fill` finds tick artists and fonts made (0.2-0.3 s of a first
+        draw). ``until``: a callable; once it returns true the rest is left out (the data has come:
+        what is left is done by the draw, and done once). True if it all was done. Ticks are
+        copies of their axis's first tick whenever they are made, so this changes no pixel."""
+        for ax in self.fig.axes:  # ticks first: most of the saving, and none of it done twice
+            for axis in (ax.xaxis, ax.yaxis):
+                if until is not None and until():
+                    return False
+                if axis.get_visible():
+                    axis.get_major_ticks(TICKS_AHEAD)
+        if until is not None and until():
+            return False
         self.fig.draw_without_rendering()
-        for ax in self.fig.axes:
-            ax.xaxis.get_major_ticks(TICKS_AHEAD)
-            ax.yaxis.get_major_ticks(TICKS_AHEAD)
+        return True
 
     def fill(self, result, summary=None, detail=None, reversals=True):
         """Put the run in (see :func:`plot_overview`); returns the figure. Only once."""
@@ -243,12 +251,11 @@ class OverviewSkeleton:
             ax.set_xlim(*span)
 
 
-def overview_skeleton(long_run: bool, dpi: float | None = SAVE_DPI, warm: bool = True) -> OverviewSkeleton:
-    """An :class:`OverviewSkeleton` built ahead of its data (for :func:`plot_overview`'s ``prepared``),
-    warmed up unless ``warm`` is false."""
+def overview_skeleton(long_run: bool, dpi: float | None = SAVE_DPI, until=None) -> OverviewSkeleton:
+    """An :class:`OverviewSkeleton` built ahead of its data (for :func:`plot_overview`'s ``prepared``)
+    and warmed up until ``until()`` is true (see :meth:`OverviewSkeleton.warm`)."""
     skeleton = OverviewSkeleton(long_run, dpi=dpi)
-    if warm:
-        skeleton.warm()
+    skeleton.warm(until)
     return skeleton
 
 

@@ -58,27 +58,25 @@ def test_cached_code_loads_without_numbas_compiler_and_gives_the_same_files(tmp_
 
 def _checked_overview(result, path, prepared=None, **kwargs):
     """plot_overview in the child, after checking the skeleton it was given (the test's oracle for
-    "built ahead, right layout, warmed up"): a failure here is the parent's FigureError."""
-    from alpc.plotting import LONG_RUN_S, TICKS_AHEAD, OverviewSkeleton, plot_overview
+    "built ahead, with the run's layout"): a failure here is the parent's FigureError."""
+    from alpc.plotting import LONG_RUN_S, OverviewSkeleton, plot_overview
 
     long_run = float(result.t[-1] - result.t[0]) > LONG_RUN_S
     if not isinstance(prepared, OverviewSkeleton) or prepared.filled or prepared.long_run != long_run:
         raise ValueError(f"prepared = {prepared!r} must be an unused skeleton with long_run = {long_run}")
     if len(prepared.fig.axes) != (8 if long_run else 6):  # (2 whole-run +) 5 panels + the valve's twin
         raise ValueError(f"the skeleton has {len(prepared.fig.axes)} axes")
-    if any(len(ax.yaxis.majorTicks) < TICKS_AHEAD for ax in prepared.fig.axes):
-        raise ValueError("the skeleton was not warmed up (its ticks are not made)")
     return plot_overview(result, path, prepared=prepared, **kwargs)
 
 
 @pytest.mark.parametrize("duration", [10.0, 70.0])
 def test_the_figure_drawn_by_the_child_is_the_one_drawn_here(duration, tmp_path, monkeypatch):
     """recording.record with the command's FigureProcess (matplotlib in a forked child, which
-    builds and warms the overview's skeleton from simulate._figure_ahead before the data comes,
+    builds the overview's skeleton from simulate._figure_ahead and warms it until the data comes,
     the data pickled to it) against record drawing in this process (the skeleton built on the
     spot, never warmed): the same overview.png byte for byte, for a short run and a long one
     (> plotting.LONG_RUN_S, whole run and detail panels); the other files too. The child's job
-    first checks it was given an unused, warmed skeleton of the run's layout (_checked_overview)."""
+    first checks it was given an unused skeleton of the run's layout (_checked_overview)."""
     from types import SimpleNamespace
 
     from alpc.cli.simulate import _figure_ahead

@@ -72,15 +72,21 @@ def test_saved_png_has_savefigs_pixels(paper_run, tmp_path):
 def test_a_skeleton_of_the_wrong_layout_or_used_is_set_aside(paper_run, tmp_path):
     """plot_overview given a skeleton built ahead for a long run, or one already filled, for the
     30 s run: the PNG is byte for byte the one drawn without a skeleton (oracle: a skeleton built
-    on the spot), with the five-panel layout (6 axes, no detail title); a warmed skeleton of the
-    right layout gives that PNG too. Filling a skeleton twice is refused."""
+    on the spot), with the five-panel layout (6 axes, no detail title); a skeleton of the right
+    layout gives that PNG too, whether its warm-up ran in full (TICKS_AHEAD ticks on every
+    visible axis) or was stopped at once by ``until``. Filling a skeleton twice is refused."""
     cold = tmp_path / "cold.png"
     plotting.plot_overview(paper_run, cold)
     right = plotting.overview_skeleton(long_run=False)
+    assert all(len(axis.majorTicks) >= plotting.TICKS_AHEAD for ax in right.fig.axes
+               for axis in (ax.xaxis, ax.yaxis) if axis.get_visible())
+    stopped = plotting.OverviewSkeleton(long_run=False, dpi=plotting.SAVE_DPI)
+    assert stopped.warm(until=lambda: True) is False
+    assert all(len(ax.yaxis.majorTicks) < plotting.TICKS_AHEAD for ax in stopped.fig.axes)
     wrong = plotting.overview_skeleton(long_run=True)
     used = plotting.overview_skeleton(long_run=False)
     used.fill(paper_run)
-    for name, prepared in {"right": right, "wrong": wrong, "used": used}.items():
+    for name, prepared in {"right": right, "stopped": stopped, "wrong": wrong, "used": used}.items():
         fig = plotting.plot_overview(paper_run, tmp_path / f"{name}.png", prepared=prepared)
         assert len(fig.axes) == 6 and not any(ax.get_title().startswith("detail") for ax in fig.axes), name
         assert (tmp_path / f"{name}.png").read_bytes() == cold.read_bytes(), name

@@ -52,10 +52,11 @@ class FigureProcess:
     """A child process that imports matplotlib (and the modules named in ``preload``) now and
     runs one drawing job later.
 
-    ``prepare``: ``(function, args)`` the child calls right after its imports, while it waits for
-    the job; what it returns is passed to the job as the keyword ``prepared``. Without a child it
-    is not called (the job then makes what it needs itself), nor if it fails (the job makes it
-    again and reports the failure as its own).
+    ``prepare``: ``(function, args)`` the child calls as ``function(*args, until=arrived)`` right
+    after its imports, while it waits for the job; ``arrived()`` says whether the job has come (so
+    work that only pays while waiting can stop); what it returns is passed to the job as the
+    keyword ``prepared``. Without a child it is not called (the job then makes what it needs
+    itself); if it fails the job gets None (and makes it again, reporting a failure as its own).
 
     ``submit(function, *args, name=..., **kwargs)`` hands it the job; ``wait()`` blocks until
     the job is done (raises FigureError if it failed); ``close()`` (also on leaving a ``with``
@@ -182,12 +183,18 @@ def _run(function, args, kwargs):
     return ""
 
 
-def _prepare(prepare):
+def _prepare(prepare, job_fd: int):
     """What ``prepare`` makes, or None if it fails: the job then makes it itself, and a failure
     that is not a passing one is reported once, by the job, as its own."""
+    import select
+
     function, args = prepare
+
+    def arrived() -> bool:  # the job's first bytes (or the pipe's end) are there to read
+        return bool(select.select([job_fd], [], [], 0)[0])
+
     try:
-        return function(*args)
+        return function(*args, until=arrived)
     except Exception:
         return None
 
@@ -210,7 +217,7 @@ def _child(job_fd: int, reply_fd: int, preload: tuple[str, ...], prepare) -> Non
                 importlib.import_module(module)
         except Exception as exc:  # reported as the job's failure, once there is a job
             failure = _line(exc, "the drawing modules could not be loaded: ")
-        prepared = _prepare(prepare) if prepare is not None and not failure else None
+        prepared = _prepare(prepare, job_fd) if prepare is not None and not failure else None
         data = _read_all(job_fd)
         if data:  # no job (the parent closed the pipe without one): nothing to do
             if not failure:
