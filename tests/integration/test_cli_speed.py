@@ -89,13 +89,59 @@ def test_the_figure_drawn_by_the_child_is_the_one_drawn_here(duration, tmp_path,
     record("paper", Scenario(duration=duration), here, plot=True)
     monkeypatch.setattr("alpc.recording.plot_overview", _checked_overview)  # the child is a fork: it has it
     prepare = _figure_ahead(SimpleNamespace(duration=f"{duration:g}s"))
-    assert prepare[1] == (duration > 60.0,)
-    with FigureProcess(fork=True, preload=("alpc.plotting",), prepare=prepare) as figure:
+    assert prepare[1:] == (duration > 60.0,)
+    with FigureProcess(fork=True, preload=("alpc.plotting",)) as figure:
         assert figure.forked
+        figure.prepare(*prepare)
         record("paper", Scenario(duration=duration), child, plot=True, figure=figure)
     png = (here / "overview.png").read_bytes()
     assert len(png) > 10_000 and png == (child / "overview.png").read_bytes()
     assert (here / "timeseries.csv").read_bytes() == (child / "timeseries.csv").read_bytes()
+
+
+def _made_ahead(marker, until):
+    """A prepare function: says it started, then waits for the job (at most 30 s)."""
+    before = until()
+    Path(marker).write_text("started")
+    deadline = time.monotonic() + 30
+    while not until() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return {"arrived_at_start": before, "arrived_at_end": until()}
+
+
+def _broken_ahead(marker, until):
+    raise ValueError("the skeleton broke")
+
+
+def _note_prepared(path, **kwargs):
+    Path(path).write_text(repr(kwargs))
+
+
+@pytest.mark.parametrize("fork", [True, False])
+def test_prepare_runs_in_the_child_while_it_waits_and_is_given_to_the_job(fork, tmp_path):
+    """FigureProcess.prepare: in the child, the function runs before the job is sent (it started,
+    and ``until()`` was false, before submit), ``until()`` turns true once the job has been
+    sent, and the job gets what it returned as ``prepared``; a prepare that raises gives the job
+    ``prepared=None``; without prepare, or without a child, the job gets no ``prepared`` at all
+    (oracle: the keywords the job wrote down)."""
+    marker, seen = tmp_path / "started", tmp_path / "seen"
+    expected = {True: "{'prepared': {'arrived_at_start': False, 'arrived_at_end': True}}", False: "{}"}[fork]
+    with FigureProcess(fork=fork) as figure:
+        figure.prepare(_made_ahead, str(marker))
+        deadline = time.monotonic() + 60
+        while fork and not marker.exists():
+            assert time.monotonic() < deadline, "prepare never started"
+            time.sleep(0.01)
+        figure.submit(_note_prepared, str(seen))
+        figure.wait()
+    assert seen.read_text() == expected
+    for prepare, wanted in ((_broken_ahead, "{'prepared': None}"), (None, "{}")):
+        with FigureProcess(fork=fork) as figure:
+            if prepare is not None:
+                figure.prepare(prepare, str(marker))
+            figure.submit(_note_prepared, str(seen))
+            figure.wait()
+        assert seen.read_text() == (wanted if fork else "{}")
 
 
 def test_no_skeleton_ahead_for_a_bad_duration(tmp_path, capsys):

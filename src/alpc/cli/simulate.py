@@ -66,7 +66,10 @@ def _cmd_simulate(args) -> int:
     # first of all: the figure's process imports matplotlib on the other core while this one
     # loads the parameters and numba and simulates (docs/architecture.md, "Start-up")
     drawing = ("alpc.plotting", "alpc.results")  # what the job unpickles and runs
-    with (nullcontext() if args.no_plot else FigureProcess(preload=drawing, prepare=_figure_ahead(args))) as figure:
+    with (nullcontext() if args.no_plot else FigureProcess(preload=drawing)) as figure:
+        ahead = None if figure is None else _figure_ahead(args)  # after the fork: the child imports meanwhile
+        if ahead is not None:
+            figure.prepare(*ahead)
         try:
             return _simulate(args, figure)
         except FigureError as exc:
@@ -74,9 +77,9 @@ def _cmd_simulate(args) -> int:
 
 
 def _figure_ahead(args):
-    """What the figure's process makes before the data comes: the overview's axes, whose layout
-    depends only on the duration (a long run has the whole run on top); nothing if --duration is
-    not valid (the run stops at it, with its error in its turn)."""
+    """What the figure's process makes before the data comes (FigureProcess.prepare's arguments):
+    the overview's skeleton, whose layout depends only on the duration (a long run has the whole
+    run on top); None if --duration is not valid (the run stops at it, with its error in its turn)."""
     from alpc.errors import AlpcError
     from alpc.plotting import LONG_RUN_S, overview_skeleton
 
@@ -84,7 +87,7 @@ def _figure_ahead(args):
         duration = time_value(args.duration, "--duration")
     except AlpcError:
         return None
-    return overview_skeleton, (duration > LONG_RUN_S,)
+    return overview_skeleton, duration > LONG_RUN_S
 
 
 def _simulate(args, figure) -> int:

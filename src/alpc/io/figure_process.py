@@ -6,8 +6,8 @@ forks at the start of the command: the child imports matplotlib (:func:`alpc.io.
 while the parent loads numba and simulates, then receives one drawing job (a function and its
 picklable arguments, plain arrays and dicts) through a pipe, runs it and reports back. The
 parent waits for it before it puts its files in place. What does not depend on the data (the
-figure's axes, labels and a first layout: ``prepare``) is made by the child before the data comes,
-and given to the job as its ``prepared`` argument.
+figure's axes, labels and a first layout: :meth:`FigureProcess.prepare`) is made by the child
+before the data comes, and given to the job as its ``prepared`` argument.
 
 The rules that keep this safe:
 
@@ -52,17 +52,14 @@ class FigureProcess:
     """A child process that imports matplotlib (and the modules named in ``preload``) now and
     runs one drawing job later.
 
-    ``prepare``: ``(function, args)`` the child calls as ``function(*args, until=arrived)`` right
-    after its imports, while it waits for the job; ``arrived()`` says whether the job has come (so
-    work that only pays while waiting can stop); what it returns is passed to the job as the
-    keyword ``prepared``. Without a child it is not called (the job then makes what it needs
-    itself); if it fails the job gets None (and makes it again, reporting a failure as its own).
+    ``prepare(function, *args)`` (before ``submit``) asks the child to make what the job will
+    need while it waits for it.
 
     ``submit(function, *args, name=..., **kwargs)`` hands it the job; ``wait()`` blocks until
     the job is done (raises FigureError if it failed); ``close()`` (also on leaving a ``with``
     block) ends the child whatever its state. ``forked`` says whether a child runs the job."""
 
-    def __init__(self, fork: bool | None = None, preload: tuple[str, ...] = (), prepare=None):
+    def __init__(self, fork: bool | None = None, preload: tuple[str, ...] = ()):
         self.pid, self.job_fd, self.reply_fd, self.forked = None, None, None, False
         self.writer, self.pending, self.name = None, None, "the figure"
         if not (_fork_pays() if fork is None else fork):
@@ -82,10 +79,24 @@ class FigureProcess:
         if pid == 0:  # the child: never returns
             os.close(job_write)
             os.close(reply_read)
-            _child(job_read, reply_write, preload, prepare)
+            _child(job_read, reply_write, preload)
         os.close(job_read)
         os.close(reply_write)
         self.pid, self.job_fd, self.reply_fd, self.forked = pid, job_write, reply_read, True
+
+    def prepare(self, function, *args) -> None:
+        """Have the child call ``function(*args, until=arrived)`` once its imports are done, while
+        it waits for the job (``arrived()`` says whether the job has come: work that pays only
+        while waiting can stop); what it returns is the job's keyword argument ``prepared``.
+        Without a child nothing is called (the job makes what it needs itself); if it fails the
+        job gets None (and makes it again, reporting a failure as its own). Sent at once: it is
+        small, and the pipe holds it until the child reads it."""
+        if not self.forked or self.job_fd is None:
+            return
+        try:
+            _write_all(self.job_fd, _frame(_PREPARE, (function, args)))
+        except OSError:  # the child died: wait() says how
+            pass
 
     def submit(self, function, *args, name: str = "the figure", **kwargs) -> None:
         """Run ``function(*args, **kwargs)`` in the child (arguments are pickled: plain data only),
@@ -96,7 +107,7 @@ class FigureProcess:
             return
         import threading
 
-        data = pickle.dumps((function, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
+        data = _frame(_JOB, (function, args, kwargs))
 
         def send():  # in a thread: the child reads only once matplotlib is imported
             try:
@@ -183,17 +194,16 @@ def _run(function, args, kwargs):
     return ""
 
 
-def _prepare(prepare, job_fd: int):
-    """What ``prepare`` makes, or None if it fails: the job then makes it itself, and a failure
-    that is not a passing one is reported once, by the job, as its own."""
+def _prepare(message: bytes, job_fd: int):
+    """What a prepare message makes, or None if it fails: the job then makes it itself, and a
+    failure that is not a passing one is reported once, by the job, as its own."""
     import select
-
-    function, args = prepare
 
     def arrived() -> bool:  # the job's first bytes (or the pipe's end) are there to read
         return bool(select.select([job_fd], [], [], 0)[0])
 
     try:
+        function, args = pickle.loads(message)
         return function(*args, until=arrived)
     except Exception:
         return None
@@ -203,7 +213,7 @@ def _line(exc: BaseException, prefix: str = "") -> str:
     return " ".join(f"{prefix}{type(exc).__name__}: {str(exc) or 'no message'}".split())
 
 
-def _child(job_fd: int, reply_fd: int, preload: tuple[str, ...], prepare) -> None:
+def _child(job_fd: int, reply_fd: int, preload: tuple[str, ...]) -> None:
     """The forked child's whole life: import matplotlib, prepare, read one job, run it, reply, exit."""
     code = 1
     try:
@@ -217,18 +227,18 @@ def _child(job_fd: int, reply_fd: int, preload: tuple[str, ...], prepare) -> Non
                 importlib.import_module(module)
         except Exception as exc:  # reported as the job's failure, once there is a job
             failure = _line(exc, "the drawing modules could not be loaded: ")
-        prepared = _prepare(prepare, job_fd) if prepare is not None and not failure else None
-        data = _read_all(job_fd)
-        if data:  # no job (the parent closed the pipe without one): nothing to do
+        message, extra = _read_frame(job_fd), {}
+        if message is not None and message[0] == _PREPARE:
+            extra["prepared"] = _prepare(message[1], job_fd) if not failure else None
+            message = _read_frame(job_fd)
+        if message is not None:  # no job (the parent closed the pipe without one): nothing to do
             if not failure:
                 try:
-                    function, args, kwargs = pickle.loads(data)
+                    function, args, kwargs = pickle.loads(message[1])
                 except Exception as exc:
                     failure = _line(exc, "the job could not be read: ")
                 else:
-                    if prepare is not None:
-                        kwargs = dict(kwargs, prepared=prepared)
-                    failure = _run(function, args, kwargs)
+                    failure = _run(function, args, dict(kwargs, **extra))
             _write_all(reply_fd, pickle.dumps(failure))
         code = 0
     except BaseException:  # noqa: BLE001 - no traceback from a child: the parent reports its end
@@ -238,6 +248,37 @@ def _child(job_fd: int, reply_fd: int, preload: tuple[str, ...], prepare) -> Non
             sys.stderr.flush()
         finally:
             os._exit(code)
+
+
+# A message on the job pipe: its length (8 bytes), its kind (1 byte), the pickled message. The
+# pipe carries an optional prepare message, then the job.
+_LENGTH, _PREPARE, _JOB = 8, b"P", b"J"
+
+
+def _frame(kind: bytes, message: tuple) -> bytes:
+    data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    return len(data).to_bytes(_LENGTH, "big") + kind + data
+
+
+def _read_frame(fd: int) -> tuple[bytes, bytes] | None:
+    """The next message as (kind, pickled message), or None if the pipe ends first (the parent
+    closed it without a job, or died)."""
+    head = _read_exactly(fd, _LENGTH + 1)
+    if head is None:
+        return None
+    data = _read_exactly(fd, int.from_bytes(head[:_LENGTH], "big"))
+    return None if data is None else (head[_LENGTH:], data)
+
+
+def _read_exactly(fd: int, size: int) -> bytes | None:
+    chunks, left = [], size
+    while left:
+        chunk = os.read(fd, min(left, 1 << 16))
+        if not chunk:
+            return None
+        chunks.append(chunk)
+        left -= len(chunk)
+    return b"".join(chunks)
 
 
 def _read_all(fd: int) -> bytes:
