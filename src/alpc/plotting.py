@@ -140,8 +140,8 @@ class OverviewSkeleton:
     """The overview figure without its data: axes, labels, grids, legends, empty lines, margins.
 
     None of it depends on the run except the layout (``long_run``: whole run on top and detail
-    below), so the figure's process builds it while the run is simulated (and :meth:`warm` lays
-    it out once: ticks and font caches made); :meth:`fill` then only puts the data in. Every
+    below), so the figure's process builds it while the run is simulated (and :meth:`warm` makes
+    its ticks); :meth:`fill` then only puts the data in. Every
     overview is drawn this way, so one built ahead and one built on the spot give the same PNG."""
 
     def __init__(self, long_run: bool, dpi: float | None = None):
@@ -187,20 +187,19 @@ class OverviewSkeleton:
                             top=0.955 if not long_run else 0.945, hspace=0.12 if not long_run else 0.25)
 
     def warm(self, until=None) -> bool:
-        """Make each visible axis's ticks, then lay the empty figure out once without rendering it,
-        so the draw after :meth:`fill` finds tick artists and fonts made (0.2-0.3 s of a first
-        draw). ``until``: a callable; once it returns true the rest is left out (the data has come:
-        what is left is done by the draw, and done once). True if it all was done. Ticks are
-        copies of their axis's first tick whenever they are made, so this changes no pixel."""
-        for ax in self.fig.axes:  # ticks first: most of the saving, and none of it done twice
+        """Make each visible axis's ticks, which the draw after :meth:`fill` then finds made (about
+        0.1 s of it, for 0.12 s here: the few ticks made and never shown). ``until``: a callable;
+        once it returns true the rest is left out (the data has come: what is left is done by the
+        draw). True if it all was done. Ticks are copies of their axis's first tick whenever they
+        are made, so this changes no pixel. (A whole layout of the empty figure, with
+        ``draw_without_rendering``, costs 0.15-0.25 s more and saves the draw almost nothing:
+        its tick labels are not the data's.)"""
+        for ax in self.fig.axes:
             for axis in (ax.xaxis, ax.yaxis):
                 if until is not None and until():
                     return False
                 if axis.get_visible():
                     axis.get_major_ticks(TICKS_AHEAD)
-        if until is not None and until():
-            return False
-        self.fig.draw_without_rendering()
         return True
 
     def fill(self, result, summary=None, detail=None, reversals=True):

@@ -23,6 +23,7 @@ process when :meth:`~FigureProcess.submit` is called, with the same errors.
 """
 from __future__ import annotations
 
+import gc
 import importlib
 import os
 import pickle
@@ -218,6 +219,9 @@ def _child(job_fd: int, reply_fd: int, preload: tuple[str, ...]) -> None:
     code = 1
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+        # one figure, then os._exit: the cycle collector would only walk matplotlib's objects as
+        # they are imported (about 0.06 s); what it would free, the exit frees
+        gc.disable()
         failure = ""
         try:
             from alpc.io.figures import pyplot
