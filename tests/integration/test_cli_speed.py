@@ -123,7 +123,7 @@ def test_prepare_runs_in_the_child_while_it_waits_and_is_given_to_the_job(fork, 
     and ``until()`` was false, before submit), ``until()`` turns true once the job has been
     sent, and the job gets what it returned as ``prepared``; a prepare that raises gives the job
     ``prepared=None``; without prepare, or without a child, the job gets no ``prepared`` at all
-    (oracle: the keywords the job wrote down)."""
+    (oracle: the keywords the job wrote down). A prepare after the job is refused."""
     marker, seen = tmp_path / "started", tmp_path / "seen"
     expected = {True: "{'prepared': {'arrived_at_start': False, 'arrived_at_end': True}}", False: "{}"}[fork]
     with FigureProcess(fork=fork) as figure:
@@ -133,6 +133,8 @@ def test_prepare_runs_in_the_child_while_it_waits_and_is_given_to_the_job(fork, 
             assert time.monotonic() < deadline, "prepare never started"
             time.sleep(0.01)
         figure.submit(_note_prepared, str(seen))
+        with pytest.raises(RuntimeError, match=r"^FigureProcess.prepare\(\) after submit\(\)$"):
+            figure.prepare(_made_ahead, str(marker))
         figure.wait()
     assert seen.read_text() == expected
     for prepare, wanted in ((_broken_ahead, "{'prepared': None}"), (None, "{}")):

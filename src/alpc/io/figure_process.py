@@ -6,7 +6,7 @@ forks at the start of the command: the child imports matplotlib (:func:`alpc.io.
 while the parent loads numba and simulates, then receives one drawing job (a function and its
 picklable arguments, plain arrays and dicts) through a pipe, runs it and reports back. The
 parent waits for it before it puts its files in place. What does not depend on the data (the
-figure's axes, labels and a first layout: :meth:`FigureProcess.prepare`) is made by the child
+figure's axes, labels, legends and ticks: :meth:`FigureProcess.prepare`) is made by the child
 before the data comes, and given to the job as its ``prepared`` argument.
 
 The rules that keep this safe:
@@ -92,6 +92,8 @@ class FigureProcess:
         Without a child nothing is called (the job makes what it needs itself); if it fails the
         job gets None (and makes it again, reporting a failure as its own). Sent at once: it is
         small, and the pipe holds it until the child reads it."""
+        if self.writer is not None or self.pending is not None:  # the job's bytes may be on their way
+            raise RuntimeError("FigureProcess.prepare() after submit()")
         if not self.forked or self.job_fd is None:
             return
         try:
