@@ -259,8 +259,10 @@ def overview_skeleton(long_run: bool, dpi: float | None = SAVE_DPI, until=None) 
 
 
 def save_png(fig, path) -> None:
-    """``fig`` as an RGB PNG at :data:`SAVE_DPI`: the pixels matplotlib's ``savefig`` gives (an opaque
-    figure's alpha is 255 everywhere, so it is left out), compressed at :data:`PNG_COMPRESSION`."""
+    """``fig`` as a PNG at :data:`SAVE_DPI`: the pixels matplotlib's ``savefig`` gives with the
+    figure's own colours, compressed at :data:`PNG_COMPRESSION`, as RGB when the figure is opaque
+    (its alpha 255 everywhere: a quarter less to compress), else as RGBA."""
+    import numpy as np
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from PIL import Image, PngImagePlugin
 
@@ -268,11 +270,13 @@ def save_png(fig, path) -> None:
         fig.set_dpi(SAVE_DPI)
     canvas = FigureCanvasAgg(fig) if not isinstance(fig.canvas, FigureCanvasAgg) else fig.canvas
     canvas.draw()
-    image = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
+    rgba = canvas.buffer_rgba()
+    image = Image.frombuffer("RGBA", canvas.get_width_height(), rgba, "raw", "RGBA", 0, 1)
+    if np.asarray(rgba)[..., 3].min() == 255:
+        image = image.convert("RGB")
     info = PngImagePlugin.PngInfo()
     info.add_text("Software", f"Matplotlib version{_matplotlib_version()}, https://matplotlib.org/")
-    image.convert("RGB").save(path, format="png", compress_level=PNG_COMPRESSION, pnginfo=info,
-                              dpi=(SAVE_DPI, SAVE_DPI))
+    image.save(path, format="png", compress_level=PNG_COMPRESSION, pnginfo=info, dpi=(SAVE_DPI, SAVE_DPI))
 
 
 def _matplotlib_version() -> str:

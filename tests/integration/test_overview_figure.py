@@ -52,7 +52,8 @@ def test_reversal_marks_are_the_axvlines_they_replace(paper_run):
 def test_saved_png_has_savefigs_pixels(paper_run, tmp_path):
     """plotting.save_png writes the pixels of matplotlib's ``savefig(dpi=SAVE_DPI)`` exactly, as RGB:
     savefig's alpha channel is 255 everywhere (oracle: savefig's PNG decoded); the file records
-    the resolution, and is within 15 % of savefig's size."""
+    the resolution, and is within 15 % of savefig's size. A figure with a see-through background
+    is written as RGBA, savefig's pixels again."""
     plt = pyplot()
     fig = plotting.plot_overview(paper_run)
     buffer = io.BytesIO()
@@ -67,6 +68,16 @@ def test_saved_png_has_savefigs_pixels(paper_run, tmp_path):
     np.testing.assert_array_equal(np.asarray(saved), reference[..., :3])
     assert saved.info["dpi"] == pytest.approx((plotting.SAVE_DPI, plotting.SAVE_DPI), abs=0.01)
     assert abs(path.stat().st_size / len(buffer.getvalue()) - 1.0) < 0.15
+    # a see-through figure (a user's figure.facecolor) keeps its alpha channel, as savefig's
+    fig = plotting.plot_overview(paper_run)
+    fig.patch.set_alpha(0.0)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=plotting.SAVE_DPI)
+    plotting.save_png(fig, path)
+    plt.close(fig)
+    saved = Image.open(path)
+    assert saved.mode == "RGBA"
+    np.testing.assert_array_equal(np.asarray(saved), np.asarray(Image.open(io.BytesIO(buffer.getvalue()))))
 
 
 def test_a_skeleton_of_the_wrong_layout_or_used_is_set_aside(paper_run, tmp_path):
