@@ -14,12 +14,15 @@ from alpc.numba_cache import refresh_stale_caches  # noqa: E402
 refresh_stale_caches()  # before any compiled module is imported
 
 from alpc.errors import AlpcError, DataError, ParameterError, ScenarioError, SolverError  # noqa: E402
-from alpc.parameters import ParameterSet, builtin_set_names, load_parameter_set  # noqa: E402
 
 
 def __getattr__(name):
-    # simulate/Scenario/Result pull in numba and the compiled model: load them on first use so
-    # `import alpc` stays quick for parameter work and the CLI's help.
+    # everything else loads on first use, so `import alpc` stays quick: the CLI forks the figure's
+    # process right after it (that process needs none of it), and --help answers at once
+    if name in ("ParameterSet", "builtin_set_names", "load_parameter_set"):
+        from alpc import parameters
+
+        return getattr(parameters, name)
     if name in ("simulate", "Scenario"):
         from alpc import simulation
 

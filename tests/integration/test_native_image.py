@@ -140,3 +140,13 @@ def test_a_refused_image_is_remembered_not_rechecked_at_every_start(monkeypatch,
     assert native_image.save(functions, targets=[target]) is None and len(checks) == 1
     assert target.exists() and native_image.load(compiled.FUNCTIONS, path=target) is None
     assert native_image.save(functions, targets=[target]) is None and len(checks) == 1
+
+
+def test_a_check_that_could_not_run_is_not_a_refusal(monkeypatch, tmp_path):
+    """A check that could not be run to its end (None: a timeout on a busy machine) writes
+    nothing, so the next start tries again."""
+    monkeypatch.setattr(native_image, "_checked_in_child", lambda *args: None)
+    target = tmp_path / "convertor.alpc-image"
+    assert native_image.save({name: getattr(callbacks, name) for name in compiled.FUNCTIONS},
+                             targets=[target]) is None
+    assert not target.exists() and list(tmp_path.iterdir()) == []

@@ -13,6 +13,7 @@ def test_changed_sources_drop_cache_files_and_unchanged_keep_them(tmp_path, monk
     for f in [*stale, other]:
         f.write_text("cached")
     monkeypatch.setattr(numba_cache, "_compiled_sources", lambda: [source])
+    monkeypatch.setattr(numba_cache, "_DIGEST", {})  # the process's digest (the native image's key) is left as it was
     monkeypatch.setattr(numba_cache, "_stamp_paths", lambda: [tmp_path / "ro" / "stamp", tmp_path / "stamp"])
     (tmp_path / "ro").write_text("a file, so the first stamp folder cannot be made (read-only install)")
 

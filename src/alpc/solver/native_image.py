@@ -285,9 +285,12 @@ def save(functions: dict, targets: list[Path] | None = None) -> Path | None:
             umask = os.umask(0)
             os.umask(umask)
             os.chmod(staged, 0o666 & ~umask)  # readable as numba's cache files are (mkstemp makes it private)
-            if _checked_in_child(Path(staged), sample, expected):
+            verdict = _checked_in_child(Path(staged), sample, expected)
+            if verdict:
                 os.replace(staged, target)
                 return target
+            if verdict is None:  # the check could not run (a busy machine's timeout): try again next time
+                return None
             with open(staged, "wb") as handle:  # remember the refusal for this key
                 handle.write(_encode(dict(header, functions=[], refused=True), []))
             os.replace(staged, target)
@@ -317,9 +320,10 @@ _CHECK = ("import sys; from alpc.solver.native_image import _child_check; "
           "sys.stdout.buffer.write(_child_check(sys.argv[1], sys.stdin.buffer.read()))")
 
 
-def _checked_in_child(path: Path, sample, expected: bytes) -> bool:
+def _checked_in_child(path: Path, sample, expected: bytes) -> bool | None:
     """Load the staged image in a fresh process (without numba) and compare its model
-    evaluation with numba's: True only if both are the same bytes."""
+    evaluation with numba's: True only if both are the same bytes, None if the process could
+    not be run to its end."""
     import numpy as np
 
     payload = b"".join(np.asarray(a, dtype=np.float64).tobytes() for a in sample)
@@ -329,7 +333,7 @@ def _checked_in_child(path: Path, sample, expected: bytes) -> bool:
                               timeout=120, env=env)
     except (OSError, subprocess.SubprocessError) as exc:
         _LOG.debug("native image check could not run: %s", exc)
-        return False
+        return None
     if done.returncode != 0 or done.stdout != expected:
         _LOG.debug("native image check failed (exit %s): %s", done.returncode, done.stderr.decode(errors="replace"))
         return False
