@@ -11,6 +11,7 @@ from numba import carray, cfunc, types
 from alpc.solver import cached_loads
 from alpc.solver import sundials as _sundials
 from alpc.solver.sundials import CV_NORMAL, CV_SUCCESS
+from alpc.solver.entry_points import N_BUFFER, SIGNALS_SCRATCH
 from alpc.model import layout as L
 from alpc.model.system import evaluate, switch_function
 
@@ -20,7 +21,6 @@ cached_loads.install()  # so do the cache loads: these cfuncs load at definition
 # CVODE (unlike CVODES) has no separate quadratures: the running integrals ride along as extra
 # states that nothing depends on, so they cost a few Jacobian columns and no accuracy.
 N_INTEGRATED = L.N_STATES + L.N_QUAD
-N_BUFFER = L.N_PARAMS + L.N_SIGNALS
 
 _nv_data = types.ExternalFunction("N_VGetArrayPointer", types.CPointer(types.double)(types.voidptr))
 _rhs_sig = types.intc(types.double, types.voidptr, types.voidptr, types.voidptr)
@@ -91,14 +91,14 @@ def advance(mem, yv, t_return, t_out_p, n, k_io, Y_p, n_stored, direction_p, pre
 def signals(n, t_p, Y_p, n_stored, P_p, direction_p, previous_p, switched_p, scratch_p, out_p):
     """Evaluate the model at each of the ``n`` stored samples with the valve mode that was in
     force there, writing the derived signals (layout.SIGNALS) row by row into ``out``.
-    ``scratch`` holds N_PARAMS + N_STATES + N_QUAD doubles (no allocation here)."""
+    ``scratch`` holds SIGNALS_SCRATCH doubles (no allocation here)."""
     t = carray(t_p, (n,))
     Y = carray(Y_p, (n, n_stored))
     P = carray(P_p, (L.N_PARAMS,))
     direction = carray(direction_p, (n,))
     previous = carray(previous_p, (n,))
     switched = carray(switched_p, (n,))
-    scratch = carray(scratch_p, (L.N_PARAMS + L.N_STATES + L.N_QUAD,))
+    scratch = carray(scratch_p, (SIGNALS_SCRATCH,))
     out = carray(out_p, (n, L.N_SIGNALS))
     Pk = scratch[:L.N_PARAMS]
     dy = scratch[L.N_PARAMS:L.N_PARAMS + L.N_STATES]

@@ -16,7 +16,9 @@ _vp, _i64 = ctypes.c_void_p, ctypes.c_int64
 # the C signatures of callbacks.advance_signature and callbacks.signals_signature (pointers as addresses)
 _ADVANCE = ctypes.CFUNCTYPE(ctypes.c_int, _vp, _vp, _vp, _vp, _i64, _vp, _vp, _i64, _vp, _vp, _vp, _vp)
 _SIGNALS = ctypes.CFUNCTYPE(None, _i64, _vp, _vp, _i64, _vp, _vp, _vp, _vp, _vp, _vp)
-_SCRATCH = L.N_PARAMS + L.N_STATES + L.N_QUAD
+# the buffer sizes the compiled functions assume, declared here (without numba) for both sides:
+N_BUFFER = L.N_PARAMS + L.N_SIGNALS  # CVODE's user data: the packed parameters, then signal scratch
+SIGNALS_SCRATCH = L.N_PARAMS + L.N_STATES + L.N_QUAD  # ``signals``: parameters, derivatives, integrands
 
 
 def _address(array: np.ndarray, name: str) -> int:
@@ -59,7 +61,7 @@ class Compiled:
         if y.shape[0] != n or P.shape[0] < L.N_PARAMS:
             raise ValueError(f"signals: {n} times but states of shape {y.shape} and {P.shape[0]} parameters")
         out = np.empty((n, L.N_SIGNALS))
-        scratch = np.empty(_SCRATCH)
+        scratch = np.empty(SIGNALS_SCRATCH)
         self._signals(n, _address(t, "t"), _address(y, "y"), y.shape[1], _address(P, "P"),
                                        _address(direction, "direction"), _address(previous, "previous"),
                                        _address(switched, "switched"), scratch.ctypes.data, out.ctypes.data)

@@ -23,6 +23,7 @@ import numpy as np
 from alpc.solver.sundials import (CV_BDF, CV_ROOT_RETURN, CV_SUCCESS, CV_TSTOP_RETURN, SUN_COMM_NULL,
                                   SUN_SUCCESS, flag_text)
 from alpc.errors import SolverError
+from alpc.solver.entry_points import N_BUFFER
 from alpc.model import layout as L
 
 _STAT_NAMES = {
@@ -101,7 +102,8 @@ class _Cvode:
         from alpc.solver import sundials as _sundials
 
         if system.callbacks == CONVERTOR.callbacks:  # the image or numba, whichever loads faster
-            rhs, root = compiled.convertor().rhs, compiled.convertor().root
+            convertor = compiled.convertor()
+            rhs, root = convertor.rhs, convertor.root
         else:
             import importlib
 
@@ -273,7 +275,7 @@ class Integrator:
                  atol_scale: float = 1e-6, max_steps: int = 200_000, first_step: float = 1e-7,
                  system: CompiledSystem = CONVERTOR, buffer: np.ndarray | None = None):
         if buffer is None:
-            buffer = np.zeros(L.N_PARAMS + L.N_SIGNALS)  # as callbacks.N_BUFFER: parameters, then signal scratch
+            buffer = np.zeros(N_BUFFER)
             buffer[:L.N_PARAMS] = packed_parameters
         self.buffer, self.system = buffer, system
         self.P = self.buffer[:L.N_PARAMS]
