@@ -88,6 +88,7 @@ def pack(pset) -> np.ndarray:
         mk_on=1.0 if pset["line.makeup_valve"] else 0.0,
         A_mk=math.pi * pset["line.makeup_valve_diameter"] ** 2 / 4.0,
         mode_direction=1.0, mode_previous=1.0, mode_switch_time=-1e9, mode_pending=0.0,
+        cutoff=pset["valve.cutoff"], w_cut=pset["valve.cutoff_width"],
     )
     return np.array([float(v[name]) for name in layout.PARAMETERS])
 

@@ -228,6 +228,7 @@ PARAMETERS = (
     "rv_on", "p_rv", "K_rv", "eps_rv", "mk_on", "A_mk",
     # mode slots: written by the solver at events, read by the model
     "mode_direction", "mode_previous", "mode_switch_time", "mode_pending",
+    "cutoff", "w_cut",  # the supply cut-off (directional_valve.md#expansion-the-supply-cut-off)
 )
 PI = {name: i for i, name in enumerate(PARAMETERS)}
 N_PARAMS = len(PARAMETERS)
@@ -314,6 +315,8 @@ K_MODE_DIRECTION = 79
 K_MODE_PREVIOUS = 80
 K_MODE_SWITCH_TIME = 81
 K_MODE_PENDING = 82
+K_CUTOFF = 83
+K_W_CUT = 84
 
 # every named slot of the result (states and signals; quadratures have names of their own)
 SLOTS = {s.name: s for s in STATES + SIGNALS}

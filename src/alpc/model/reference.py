@@ -73,6 +73,7 @@ def derive_constants(pset) -> SimpleNamespace:
     c.T_s = g("supply.temperature")
     c.S_sup, c.S_exh = g("valve.effective_area_supply"), g("valve.effective_area_exhaust")
     c.t_d, c.tau_v, c.delta_sw = g("valve.dead_time"), g("valve.transition_time"), g("valve.switch_margin")
+    c.cutoff, c.w_cut = g("valve.cutoff"), g("valve.cutoff_width")
     # Areas (1.2): A_p = k*A_h with k = 2n ("total") or n ("per_piston"); through-rods.
     n = g("convertor.area_ratio")
     k = 2.0 * n if g("convertor.area_ratio_definition") == "total" else n
@@ -160,6 +161,18 @@ def valve_area_factors(t: float, valve: ValveState, c) -> tuple[float, float]:
     def fraction(direction: int) -> float:
         return f_new if direction == valve.s else (f_old if direction == valve.s_prev else 0.0)
     return fraction(+1), fraction(-1)
+
+
+def cutoff_gates(x: float, valve: ValveState, f_plus: float, f_minus: float, c) -> tuple[float, float]:
+    """The supply paths' open fractions with the cut-off valve (docs/theory/directional_valve.md#expansion-the-supply-cut-off):
+    the path of the stroke being made (direction ``valve.s``) is shut once the piston has
+    travelled ``cutoff`` of the stroke, over ``w_cut`` of travel (a smoothstep); the other path, a
+    closing transition's, is left as it is."""
+    if c.cutoff >= 1.0:
+        return f_plus, f_minus
+    travel = x if valve.s == +1 else c.L - x
+    gate = 1.0 - smoothstep((travel - c.cutoff * c.L) / c.w_cut + 0.5)
+    return (f_plus * gate, f_minus) if valve.s == +1 else (f_plus, f_minus * gate)
 
 
 def air_chamber(p, T, V, dV, flows, c) -> tuple[float, float, float]:
@@ -254,9 +267,10 @@ def model(t: float, y, c, valve: ValveState) -> tuple[list, dict]:
 
     # 3.2/3.3 valve paths: chamber 1 has the +1 supply and the -1 exhaust path, chamber 2 the mirror
     f_plus, f_minus = valve_area_factors(t, valve, c)
-    q_s1, Tu_s1 = air_path_flow(c.p_s, c.T_s, p1, T1, c.S_sup * f_plus, c)     # supply -> 1
+    g_plus, g_minus = cutoff_gates(x, valve, f_plus, f_minus, c)
+    q_s1, Tu_s1 = air_path_flow(c.p_s, c.T_s, p1, T1, c.S_sup * g_plus, c)     # supply -> 1
     q_e1, Tu_e1 = air_path_flow(c.p_atm, c.T_a, p1, T1, c.S_exh * f_minus, c)  # atmosphere -> 1
-    q_s2, Tu_s2 = air_path_flow(c.p_s, c.T_s, p2, T2, c.S_sup * f_minus, c)    # supply -> 2
+    q_s2, Tu_s2 = air_path_flow(c.p_s, c.T_s, p2, T2, c.S_sup * g_minus, c)    # supply -> 2
     q_e2, Tu_e2 = air_path_flow(c.p_atm, c.T_a, p2, T2, c.S_exh * f_plus, c)   # atmosphere -> 2
 
     # 3.4 air chambers

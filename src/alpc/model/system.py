@@ -31,7 +31,16 @@ def valve_openings(t, P):
 
 
 @njit(cache=True)
-def _chamber_paths(chamber, t, P, p, T, p_supply):
+def supply_gate(x, direction, P):
+    """Opening (0..1) of the supply cut-off valve (docs/theory/directional_valve.md#expansion-the-supply-cut-off):
+    open over the first ``cutoff`` fraction of the stroke the piston is making, then closed over
+    ``w_cut`` of travel (smoothstep), so the driving chamber expands for the rest of it."""
+    travel = x if direction > 0.0 else P[L.K_L] - x
+    return 1.0 - smoothstep((travel - P[L.K_CUTOFF] * P[L.K_L]) / P[L.K_W_CUT] + 0.5)
+
+
+@njit(cache=True)
+def _chamber_paths(chamber, t, P, p, T, p_supply, x):
     """Mass flows into one air chamber from the supply and from the atmosphere [kg/s] (signed,
     positive into the chamber) and the matching upstream temperatures for inflow."""
     direction, previous = P[L.K_MODE_DIRECTION], P[L.K_MODE_PREVIOUS]
@@ -41,6 +50,8 @@ def _chamber_paths(chamber, t, P, p, T, p_supply):
     supply_open = open_now * (direction * sign > 0.0) + open_before * (previous * sign > 0.0)
     exhaust_open = open_now * (direction * sign < 0.0) + open_before * (previous * sign < 0.0)
     kappa, R, r_lam = P[L.K_KAPPA], P[L.K_R], P[L.K_R_LAM]
+    if P[L.K_CUTOFF] < 1.0 and direction * sign > 0.0:  # the driving chamber's supply, shut after the cut-off
+        supply_open -= open_now * (1.0 - supply_gate(x, direction, P))
     q_sup = restriction_mass_flow(p_supply, P[L.K_T_S], p, T, supply_open * P[L.K_S_SUP], kappa, R, r_lam)
     q_exh_in = restriction_mass_flow(P[L.K_P_ATM], P[L.K_T_A], p, T, exhaust_open * P[L.K_S_EXH], kappa, R, r_lam)
     return q_sup, q_exh_in
@@ -118,8 +129,8 @@ def evaluate(t, y, P, dy, qd, sig):
     V2 = P[L.K_V_P0] + A_p2 * (Lst - x)
     if p1 <= 0.0 or p2 <= 0.0 or T1 <= 0.0 or T2 <= 0.0 or V1 <= 0.0 or V2 <= 0.0 or p_supply <= 0.0:
         return 1
-    q_sup1, q_atm1 = _chamber_paths(1, t, P, p1, T1, p_supply)
-    q_sup2, q_atm2 = _chamber_paths(2, t, P, p2, T2, p_supply)
+    q_sup1, q_atm1 = _chamber_paths(1, t, P, p1, T1, p_supply, y[L.X])
+    q_sup2, q_atm2 = _chamber_paths(2, t, P, p2, T2, p_supply, y[L.X])
     dp1, dT1, mdot1, E1, H1, m1 = _air_chamber(q_sup1, q_atm1, P[L.K_T_S], P[L.K_T_A], p1, T1, V1, A_p1 * u, P)
     dp2, dT2, mdot2, E2, H2, m2 = _air_chamber(q_sup2, q_atm2, P[L.K_T_S], P[L.K_T_A], p2, T2, V2, -A_p2 * u, P)
 

@@ -99,6 +99,10 @@ SPECS: tuple[ParameterSpec, ...] = (
     _p("valve.transition_time", "tau_v", "s", "ms", "closed-crossover opening transition (0 = instant)",
        low=0.0, high=0.5),
     _p("valve.switch_margin", "delta_sw", "m", "mm", "trigger position before each stroke end", low=0.0),
+    _p("valve.cutoff", "c", "", "", "supply cut-off: the fraction of each stroke after which a 2/2 valve ahead of the "
+       "5/2 valve shuts the supply, so the driving chamber expands (1: full admission)", low=0.0, low_inclusive=False,
+       high=1.0),
+    _p("valve.cutoff_width", "w_c", "m", "mm", "piston travel over which the cut-off valve closes", **POS),
     _p("valve.laminar_pressure_ratio", "r_lam", "", "", "pressure ratio above which air flow is linearised",
        low=0.6, high=1.0, high_inclusive=False),
     # convertor geometry and air chambers
