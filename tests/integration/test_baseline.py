@@ -3,19 +3,29 @@
 by today's tree under its new name.
 
 Oracle: the files of the tree before the change. Tolerance: integers and text exactly; floats
-within the integration's error, since issue 19 (the structured Newton solver, cheaper powers in
-the flow laws) changed the round-off, so CVODE takes other steps and every number moves within
-what the tolerances allow (a pure round-off change, LAPACK's LU for SUNDIALS' own in the old tree,
-moves them as far): summaries, tables, explorer rows and FMU outputs within 1e-4 relative (100
-times the convertor's rtol, 10 times the car's; measured: 1.2e-5 for the convertor's cycle
-variances, 2e-5 for the car's energies), the near-zero residuals of :data:`RESIDUALS` within an
-absolute amount in their unit, a sampled signal's extremes (``*_min``, ``*_max``) within 1e-3; a time series sample moves with the reversal times it follows
-(microseconds), so 99 % of each column's samples lie within 1 % of the column's largest magnitude
-and its mean within 0.1 % (measured: 0.1 % and 0.7 % at the worst sample of the convertor's and
-the car's columns but one, the car's supply mass flow at a reversal). The CVODE work counts in the
-summaries are not compared (tests/integration/test_work_budget.py checks them). Figures are not
-compared: their labels change with the names by design, and their data are the signals compared
-here.
+within the integration's error, since the structured Newton solver and the cheaper powers in the
+flow laws changed the round-off, so CVODE takes other steps and every number moves within what the
+tolerances allow (a pure round-off change, LAPACK's LU for SUNDIALS' own in the old tree, moves them
+as far): summaries, tables, explorer rows and FMU outputs within 1e-4 relative (100 times the
+convertor's rtol, 10 times the car's; measured: 1.2e-5 for the convertor's cycle variances), the
+near-zero residuals of :data:`RESIDUALS` within an absolute amount in their unit, a sampled
+signal's extremes (``*_min``, ``*_max``) within 1e-3; a time series sample moves with the reversal
+times it follows (microseconds), so 99 % of each column's samples lie within 1 % of the column's
+largest magnitude and its mean within 0.1 %. The CVODE work counts in the summaries are not
+compared (tests/integration/test_work_budget.py checks them). Figures are not compared: their
+labels change with the names by design, and their data are the signals compared here.
+
+The car has since changed on purpose (docs/theory/vehicle.md: the regulator's cold air, the tank's
+wall, the motor's losses, regeneration, a cold tank ending the drive), each behind a parameter;
+its entries are driven with those switched off (``city-car-0.2.toml``: the car as 0.2 drove it),
+and compared at the car's own solver tolerance: the new states and integrals (the wall, the
+regeneration accumulator, four energy accounts) stay constant, but they join CVODE's error norm
+(a root mean square over every component), so the steps differ and every number moves within the
+car's rtol 1e-5 (measured: 1.4e-5 relative on the summary at most, 2e-4 absolute on the small
+ratings in %). Its summary and sweep rows are compared within 1e-4 relative or 1e-3 absolute, and
+its time series only in the slow columns (distance, speeds, the tank's state), within 1e-4 of each
+column's largest value: a valve reversal a few microseconds earlier moves a sample of the
+convertor's fast flows by up to 18 % of their range.
 """
 from __future__ import annotations
 
@@ -80,7 +90,7 @@ STALL = {"delivery_pressure_reached_MPa": "delivery_pressure_reached", "load_nee
 #: entries that say how or when a run was made, not what it gave; ``variance_units`` became the
 #: summary's ``units`` (checked by tests/unit/test_results.py against the catalogue)
 VOLATILE = {"wall_time_s", "wall_s", "alpc_version", "parameter_source", "variance_units",
-            # CVODE's work, which issue 19 cut (tests/integration/test_work_budget.py)
+            # CVODE's work, which the structured Newton solver cut (tests/integration/test_work_budget.py)
             "steps", "rhs_evaluations", "jacobian_rhs_evaluations", "jacobian_evaluations", "linear_solver_setups",
             "error_test_failures", "nonlinear_convergence_failures", "root_evaluations"}
 
@@ -94,6 +104,12 @@ RESIDUALS = {"wheel_balance_error": 1e-4, "supply_line_storage_loss": 0.03, "sup
              "kinetic_energy_change": 1e-4, "energy_rating": 3e-3, "inertial_work_rating": 3e-3, "distance_rating": 3e-3}
 SERIES_SHARE, SERIES_SPAN, SERIES_MEAN = 0.99, 1e-2, 1e-3
 EXTREME_REL = 1e-3  # a sampled signal's minimum or maximum sits at a transient (measured: 3.4e-4)
+#: the car's entries: its set with the features of 0.2 and the tolerance of its solver (module docstring)
+CAR_SET = BASELINE / "city-car-0.2.toml"
+CAR_REL, CAR_ABS = 1e-4, 1e-3
+#: the columns of the car's time series compared (its states and integrals, slow by nature)
+CAR_SLOW = ("time", "distance", "vehicle_speed", "reference_speed", "tank_pressure", "tank_temperature",
+            "tank_air_mass")
 
 
 def new_name(old: str) -> str:
@@ -103,8 +119,9 @@ def new_name(old: str) -> str:
     return RENAMED.get(old, old)
 
 
-def assert_same(old, new, where: str) -> None:
-    """``new`` holds every entry of ``old`` under its new name, with the same value."""
+def assert_same(old, new, where: str, rel: float = REL, abs_: float = ABS) -> None:
+    """``new`` holds every entry of ``old`` under its new name, with the same value (floats within
+    ``rel`` relative or ``abs_`` absolute)."""
     if isinstance(old, dict):
         assert isinstance(new, dict), f"{where}: a table became {new!r}"
         for key, value in old.items():
@@ -114,15 +131,15 @@ def assert_same(old, new, where: str) -> None:
                 for inner, entry in value.items():
                     flat = FLATTENED[key].format(STALL.get(inner, new_name(inner)))
                     assert flat in new, f"{where}: {key}.{inner} (now {flat!r}) is missing"
-                    assert_same(entry, new[flat], f"{where}.{flat}")
+                    assert_same(entry, new[flat], f"{where}.{flat}", rel, abs_)
                 continue
             renamed = new_name(key)
             assert renamed in new, f"{where}: {key!r} (now {renamed!r}) is missing; found {sorted(new)}"
-            assert_same(value, new[renamed], f"{where}.{renamed}")
+            assert_same(value, new[renamed], f"{where}.{renamed}", rel, abs_)
     elif isinstance(old, list):
         assert isinstance(new, list) and len(new) == len(old), f"{where}: {len(old)} entries became {new!r}"
         for k, (a, b) in enumerate(zip(old, new)):
-            assert_same(a, b, f"{where}[{k}]")
+            assert_same(a, b, f"{where}[{k}]", rel, abs_)
     elif isinstance(old, float) or isinstance(new, float):
         if old is None or new is None or (isinstance(old, float) and math.isnan(old)):
             # JSON has no NaN: today's summary writes an undefined number as None
@@ -132,8 +149,9 @@ def assert_same(old, new, where: str) -> None:
             assert math.isnan(float(new)), f"{where}: NaN became {new!r}"
         else:
             key = where.rsplit(".", 1)[-1].split("[")[0].split(":")[-1]
-            rel = EXTREME_REL if key.endswith(("_min", "_max")) else REL
-            assert new == pytest.approx(old, rel=rel, abs=RESIDUALS.get(key, ABS)), f"{where}: {old!r} became {new!r}"
+            rel_ = max(rel, EXTREME_REL) if key.endswith(("_min", "_max")) else rel
+            assert new == pytest.approx(old, rel=rel_, abs=max(abs_, RESIDUALS.get(key, 0.0))), \
+                f"{where}: {old!r} became {new!r}"
     elif isinstance(old, str) and isinstance(new, str):
         assert new_name(old) == new or old == new, f"{where}: {old!r} became {new!r}"
     else:
@@ -173,21 +191,27 @@ def assert_same_series(old: list, new: list, where: str) -> None:
     assert abs(float(np.mean(a - b))) <= SERIES_MEAN * span + ABS, f"{where}: the mean moved"
 
 
-def assert_same_table(old_path: Path, new_columns: dict, thin: int = 1, series: bool = False) -> None:
+def assert_same_table(old_path: Path, new_columns: dict, thin: int = 1, rel: float = REL, abs_: float = ABS,
+                      only=None, scaled: float = 0.0, series: bool = False) -> None:
+    """Every column of the old table in the new one under its new name (``only``: those columns),
+    the floats within ``rel`` or ``abs_``, or ``scaled`` times the column's largest magnitude; a
+    time ``series`` column by :func:`assert_same_series`."""
     old = read_table(old_path)
     for name, column in old.items():
-        if name in VOLATILE:
+        if name in VOLATILE or (only is not None and name not in only):
             continue
         renamed = new_name(name)
         assert renamed in new_columns, f"{old_path.name}: column {name!r} (now {renamed!r}) is missing"
         values = new_columns[renamed]["values"][::thin]
-        if series and name != "t" and all(isinstance(v, float) for v in column["values"]):
-            assert_same_series(column["values"], values, f"{old_path.name}:{renamed}")
-            continue
         if name == "design_id":  # its digest part hashes the parameter names, which changed
             column = {"values": [v.split("-")[0] for v in column["values"]]}
             values = [v.split("-")[0] for v in values]
-        assert_same(column["values"], values, f"{old_path.name}:{renamed}")
+        if series and name != "time" and all(isinstance(v, float) for v in column["values"]):
+            assert_same_series(column["values"], values, f"{old_path.name}:{renamed}")
+            continue
+        numbers = [abs(v) for v in column["values"] if isinstance(v, float) and math.isfinite(v)]
+        tolerance = max(abs_, scaled * max(numbers, default=0.0))
+        assert_same(column["values"], values, f"{old_path.name}:{renamed}", rel, tolerance)
 
 
 def run(*argv: str) -> None:
@@ -206,7 +230,7 @@ def folder(tmp_path_factory):
         text = (work / name).read_text()
         for old, new in SECTIONS.items():
             text = text.replace(f'"{old}.', f'"{new}.')
-        (work / name).write_text(text)
+        (work / name).write_text(text.replace('base = "city-car"', f'base = "{CAR_SET.as_posix()}"'))
     text = (work / "inputs.csv").read_text()  # and the input schedule
     (work / "inputs.csv").write_text(text.replace("supply_pressure [", "supply_pressure_gauge ["))
     return work
@@ -236,13 +260,21 @@ def test_simulate_experiment_and_inputs(folder):
 
 
 def test_drive(folder):
-    """``alpc drive`` of the city car twice over the first 200 s of WLTC class 1."""
-    run("drive", "--cycle", str(folder / "short.csv"), "--repeat", "2", "--out", str(folder / "drv"),
-        "--no-plot")
-    assert_same(json.loads((BASELINE / "drive_short_summary.json").read_text()),
-                json.loads((folder / "drv" / "summary.json").read_text()), "summary")
+    """``alpc drive`` of the city car (as 0.2 drove it: module docstring) twice over the first 200 s
+    of WLTC class 1."""
+    run("drive", "--params", str(CAR_SET), "--cycle", str(folder / "short.csv"), "--repeat", "2", "--out",
+        str(folder / "drv"), "--no-plot")
+    summary = json.loads((folder / "drv" / "summary.json").read_text())
+    assert summary["parameter_set"] == "city-car-0.2"
+    old = json.loads((BASELINE / "drive_short_summary.json").read_text())
+    old["parameter_set"] = "city-car-0.2"  # the set of 0.2's features, by its own name
+    old.pop("parameters", None)  # compared below, less the new ones
+    old.pop("solver", None)  # the steps differ by design (module docstring)
+    assert_same(old, summary, "summary", CAR_REL, CAR_ABS)
+    old_parameters = json.loads((BASELINE / "drive_short_summary.json").read_text()).get("parameters", {})
+    assert_same(old_parameters, summary["parameters"], "summary.parameters")
     assert_same_table(BASELINE / "drive_short_timeseries.csv", read_table(folder / "drv" / "timeseries.csv"), 20,
-                      series=True)
+                      CAR_REL, CAR_ABS, only=CAR_SLOW, scaled=CAR_REL)
 
 
 @pytest.mark.parametrize("spec, table", [("sweep_convertor.toml", "sweep_convertor.csv"),
@@ -251,7 +283,9 @@ def test_sweeps(folder, spec, table, monkeypatch):
     """A sweep of the convertor and one of the car: every column of every row."""
     monkeypatch.chdir(folder)  # the drive spec names its cycle file relative to where it runs
     run("sweep", spec, "--out", str(folder / f"out-{table}"), "--workers", "1")
-    assert_same_table(BASELINE / table, read_table(folder / f"out-{table}" / "sweep.csv"))
+    car = table == "sweep_drive.csv"
+    assert_same_table(BASELINE / table, read_table(folder / f"out-{table}" / "sweep.csv"), 1,
+                      *((CAR_REL, CAR_ABS) if car else (REL, ABS)))
 
 
 def test_explorer_rows():

@@ -5,6 +5,7 @@ Bad input (spec, options) is rejected before any run with one line and exit code
 """
 from __future__ import annotations
 
+from alpc.io.progress import enabled as progress_enabled
 from alpc.cli.options import add_force_option, add_runner_options, count, time_value
 
 import shutil
@@ -24,11 +25,28 @@ def register(subparsers) -> None:
     p.add_argument("--resume", action="store_true", help="continue the interrupted sweep stored in --out")
     add_force_option(p, resumable=True)
     p.add_argument("--duration", help="simulated time per design, overriding the spec (default 30s)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (shown on a terminal; ALPC_PROGRESS=1: anywhere)")
     p.add_argument("--strict", action="store_true", help="refuse the sweep when a design breaks a rule between "
                    "parameters (default: keep it as a row with status invalid)")
     p.add_argument("--dry-run", action="store_true", help="check the spec and every design, run nothing")
     p.set_defaults(func=cmd_sweep)
+
+
+def _check_before_clearing(spec, args, workers, dask_local) -> None:
+    """Everything the sweep checks before its store exists, done before ``--force`` removes the
+    old sweep: the designs (with ``--strict``), the executor options, the scheduler (reached and
+    left again) and the folder not in use by a running sweep. Nothing is removed before all pass."""
+    from alpc.studies.runner import check_executor, connect_scheduler, prepare_designs
+    from alpc.studies.store import check_not_running
+
+    try:
+        prepare_designs(spec.base, spec.designs, strict=args.strict)  # every design valid
+    except (ParameterError, ScenarioError) as exc:
+        raise type(exc)(f"{spec.origin}: {exc}") from None
+    check_executor(workers, args.scheduler, dask_local)
+    if args.scheduler:
+        connect_scheduler(args.scheduler).close()
+    check_not_running(args.out)
 
 
 def cmd_sweep(args) -> int:
@@ -58,15 +76,12 @@ def cmd_sweep(args) -> int:
 
     check_output_folder(args.out, force=args.force, resume=args.resume, resumable=True)
     if args.force:  # the store is written as designs finish (for --resume), so it cannot be staged
-        try:
-            prepare_designs(spec.base, spec.designs)  # every design valid before anything is removed
-        except (ParameterError, ScenarioError) as exc:
-            raise type(exc)(f"{spec.origin}: {exc}") from None
+        _check_before_clearing(spec, args, workers, dask_local)
         clear_output_folder(args.out)
     try:
         frame = run_designs(spec.base, list(spec.designs), spec.scenario, workers=workers, scheduler=args.scheduler,
                             dask_local=dask_local, out_dir=args.out, resume=args.resume,
-                            progress=not args.no_progress, strict=args.strict)
+                            progress=progress_enabled(not args.no_progress), strict=args.strict)
     except (ParameterError, ScenarioError) as exc:
         raise type(exc)(f"{spec.origin}: {exc}") from None
     except WorkerDiedError as exc:  # not the solver's fault: say what happened (exit 3, as a failed run)

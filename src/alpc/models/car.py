@@ -24,6 +24,7 @@ from alpc.plotting.drive import draw_drive
 from alpc.solver.integrate import CompiledSystem
 
 MAX_REPEATS = 200
+MAX_SAMPLES = 5_000_000  # stored samples per cycle (as the convertor's scenario allows per run)
 MAX_STEP = 0.25  # [s] below the cycles' 1 s sampling, so no speed pulse is stepped over
 
 
@@ -31,11 +32,15 @@ def parse_repeat(text, origin: str = "--repeat") -> int | str:
     """A whole number from 1 to :data:`MAX_REPEATS`, or ``until-empty`` (a range run)."""
     if str(text).strip() == "until-empty":
         return "until-empty"
-    try:
-        n = int(str(text))
-    except ValueError:
-        n = 0
-    if n < 1 or n > MAX_REPEATS or isinstance(text, bool) or (isinstance(text, float) and not text.is_integer()):
+    if isinstance(text, str) and "_" in text and text.replace("_", "").strip().isdigit():
+        raise ScenarioError(f"{origin} = {text!r} has an underscore in its number; write {text.replace('_', '').strip()} "
+                            f"if that is the count meant (digits only)")
+    n = 0
+    if isinstance(text, int) and not isinstance(text, bool):
+        n = text
+    elif isinstance(text, str) and text.strip().isascii() and text.strip().isdigit():  # "10", not "1_0" or "١٠"
+        n = int(text.strip())
+    if not 1 <= n <= MAX_REPEATS:
         raise ScenarioError(f"{origin} = {text!r} must be a whole number from 1 to {MAX_REPEATS} or until-empty")
     return n
 
@@ -47,7 +52,8 @@ class DriveScenario:
     range run, ended where the car loses the trace or the tank cannot feed the regulator),
     ``output_step`` [s] between stored samples, ``rtol`` and ``atol`` (relative to each state's
     scale), ``max_steps`` per cycle; ``drive_on = False`` shuts the regulator and the brakes (a
-    coast-down from ``initial_speed`` [m/s])."""
+    coast-down from ``initial_speed`` [m/s]); ``stops = False`` drives the cycles to their end even
+    where the car cannot follow (the performance tests' full-command drives)."""
 
     cycle: str | DriveCycle = "wltc-class1"
     repeat: int | str = 1
@@ -57,6 +63,7 @@ class DriveScenario:
     max_steps: int = 5_000_000
     drive_on: bool = True
     initial_speed: float = 0.0
+    stops: bool = True
     loaded_cycle: DriveCycle = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -68,11 +75,17 @@ class DriveScenario:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
                     or not low < value <= high:
-                raise ScenarioError(f"drive {name} = {value!r} must be a number > {low:g} and <= {high:g}"
-                                    + (" s" if name == "output_step" else ""))
+                unit = " s" if name == "output_step" else ""
+                raise ScenarioError.invalid("drive", name, value, f"must be a number > {low:g}{unit} and "
+                                                                  f"<= {high:g}{unit}")
         if self.output_step >= loaded.duration:
-            raise ScenarioError(f"drive output_step = {self.output_step:g} s must be shorter than the cycle "
-                                f"({loaded.duration:g} s)")
+            raise ScenarioError.invalid("drive", "output_step", self.output_step,
+                                        f"must be shorter than the cycle ({loaded.duration:g} s)")
+        if loaded.duration / self.output_step > MAX_SAMPLES:  # the stored grid of each cycle
+            raise ScenarioError.invalid("drive", "output_step", self.output_step,
+                                        f"must be large enough for at most {MAX_SAMPLES:,} samples per cycle (the "
+                                        f"cycle lasts {loaded.duration:g} s: at least "
+                                        f"{loaded.duration / MAX_SAMPLES:.3g} s)")
         if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 1:
             raise ScenarioError(f"drive max_steps = {self.max_steps!r} must be a whole number >= 1")
         if not (isinstance(self.initial_speed, (int, float)) and math.isfinite(self.initial_speed)
@@ -87,7 +100,7 @@ class DriveScenario:
     def to_dict(self) -> dict:
         return {"kind": "drive", "cycle": self.cycle, "repeat": self.repeat, "output_step": self.output_step,
                 "rtol": self.rtol, "atol": self.atol, "max_steps": self.max_steps, "drive_on": self.drive_on,
-                "initial_speed": self.initial_speed}
+                "initial_speed": self.initial_speed, "stops": self.stops}
 
     def describe(self) -> str:
         """What one run is, for a console line: "drive wltc-class1 x 1"."""
@@ -105,7 +118,7 @@ class DriveScenario:
     def __reduce__(self):  # pickled by its fields (the loaded cycle travels with it, arrays and all)
         return (_drive_scenario, (self.loaded_cycle if self.cycle == self.loaded_cycle.name else self.cycle,
                                   self.repeat, self.output_step, self.rtol, self.atol, self.max_steps, self.drive_on,
-                                  self.initial_speed))
+                                  self.initial_speed, self.stops))
 
 
 def _drive_scenario(*fields):
@@ -137,7 +150,14 @@ def parse_table(table, origin: str, duration: float | None = None) -> DriveScena
     if not 0.0 < step <= 10.0:
         raise ScenarioError(f"{origin} [drive] output_step = {step:g} s must be > 0 s and <= 10 s")
     repeat = parse_repeat(table.get("repeat", 1), f"{origin} [drive] repeat")
-    return DriveScenario(str(table.get("cycle", "wltc-class1")), repeat, step, float(rtol))
+    cycle = str(table.get("cycle", "wltc-class1"))
+    load_cycle(cycle, f"{origin} [drive] cycle")  # refused naming the spec's key, before the scenario
+    try:
+        return DriveScenario(cycle, repeat, step, float(rtol))
+    except ScenarioError as exc:  # said again about the key as written
+        if exc.field in table:
+            raise exc.as_written(f"{origin} [drive] {exc.field}", repr(table[exc.field])) from None
+        raise
 
 
 def check(pset) -> None:
@@ -163,16 +183,18 @@ def plan(scenario: DriveScenario, pset) -> RunPlan:
     base = scenario.loaded_cycle
     n_out = int(math.floor(base.duration / scenario.output_step + 1e-9)) + 1
     grid = np.linspace(0.0, (n_out - 1) * scenario.output_step, n_out)
-    until_end = scenario.repeat == "until-empty"
-    return RunPlan(grid=grid, parameters=pset, segments=MAX_REPEATS if until_end else int(scenario.repeat),
-                   until_end=until_end)
+    range_run = scenario.repeat == "until-empty"
+    # every drive ends where the car cannot go on (a lost trace, an empty or a cold tank), a range run
+    # only there: the statistics' end is checked after each repeat
+    return RunPlan(grid=grid, parameters=pset, segments=MAX_REPEATS if range_run else int(scenario.repeat),
+                   until_end=range_run or scenario.stops)
 
 
 def pack(pset, scenario: DriveScenario) -> np.ndarray:
     from alpc.model.vehicle_derived import pack_vehicle
 
     cycle = scenario.loaded_cycle
-    return pack_vehicle(pset, cycle.time, cycle.speed, drive_on=scenario.drive_on)
+    return pack_vehicle(pset, cycle.time, cycle.speed, drive_on=scenario.drive_on, cycle_grade=cycle.grade)
 
 
 def initial_state(pset, scenario: DriveScenario) -> np.ndarray:
@@ -199,6 +221,12 @@ def _signals(t, Y, buffer, direction, previous, switched) -> np.ndarray:
     return signals_on_samples(t, Y, buffer, direction, previous, switched)
 
 
+#: what each end reason means, after it on the console
+END_WORDS = {"trace_lost": ": the car could not follow the cycle",
+             "tank_empty": ": the tank could not feed the regulator its set pressure",
+             "tank_cold": ": the tank gas reached its rated minimum temperature or the air came close to liquefying"}
+
+
 def row(result) -> dict[str, float]:
     """Every tabular metric of a drive (its summary's numbers; None becomes NaN)."""
     summary = result.summary()
@@ -213,10 +241,13 @@ def console(summary: dict) -> list[str]:
     def g(value, spec):
         return "-" if value is None else format(value, spec)
 
-    lines = [f"  {s['distance_driven']:.3f} km in {s['duration']:.0f} s ({s['cycles_completed']:.3g} cycles of "
-             f"{s['cycle']}, end: {s['end_reason']})"]
+    lines = [f"  {max(s['distance_driven'], 0.0):.3f} km in {s['duration']:.0f} s ({s['cycles_completed']:.3g} cycles of "
+             f"{s['cycle']}, end: {s['end_reason']}{END_WORDS.get(s['end_reason'], '')})"]
     if s["range"] is not None:
         lines.append(f"  range {s['range']:.2f} km")
+    elif s.get("trace_lost_time") is not None and s["end_reason"] == "cycle_done":
+        lines.append(f"  the car fell behind the cycle (below the band for 2 s) at {s['trace_lost_time']:.0f} s, "
+                     f"and drove on")
     lines += [f"  air {s['air_mass_used']:.3f} kg ({g(s['air_mass_per_distance'], '.0f')} g/km), tank "
               f"{s['tank_pressure_end_gauge']:.2f} MPa gauge at the end; {g(s['tank_exergy_per_distance'], '.0f')} "
               f"Wh/km of tank exergy, {g(s['wheel_work_per_distance'], '.0f')} Wh/km at the wheels",
@@ -228,7 +259,7 @@ CAR = Model(
     name="car",
     title="a compressed-air car: tank, regulator, driver, the convertor, motor, gearbox and road",
     default_set="city-car",
-    system=CompiledSystem(V.CAR, _callbacks, min_buffer=V.CYCLE_OFFSET + 3 * 2, store_quadratures=True,
+    system=CompiledSystem(V.CAR, _callbacks, min_buffer=V.CYCLE_OFFSET + V.CYCLE_ARRAYS * 2, store_quadratures=True,
                           max_step=MAX_STEP, newton=_newton),
     scenario=DriveScenario,
     default_scenario=DriveScenario,
@@ -248,7 +279,7 @@ CAR = Model(
     warm_up=lambda: DriveScenario("constant:10km/h:11s"),
     verb="driven",
     study_curves=False,
-    figure_files=("speed.png", "tank.png", "pressures.png", "energy_chain.png"),
+    figure_files=("speed.png", "tank.png", "pressures.png", "energy_chain.png", "motor_map.png"),
     headline=("distance_driven", "range", "air_mass_per_distance", "tank_exergy_per_distance",
               "wheel_work_per_distance", "wheel_work_per_tank_exergy_used", "rmsse", "time_outside_band"),
 )

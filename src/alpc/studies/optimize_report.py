@@ -84,6 +84,19 @@ def plot_front(spec, outcome, references):
     return fig
 
 
+def _wrapped(name: str, width: int = 18) -> str:
+    """A long snake_case name on lines of about ``width`` characters, broken after underscores."""
+    lines, line = [], ""
+    for part in name.split("_"):
+        piece = part if not line else f"_{part}"
+        if line and len(line) + len(piece) > width:
+            lines.append(line + "_")
+            line = part
+        else:
+            line += piece
+    return "\n".join(lines + [line])
+
+
 def plot_parallel(spec, outcome):
     """Parallel coordinates of the front: parameters scaled to their search ranges, objectives to
     the front's range (1 = best); the chosen design in orange."""
@@ -93,13 +106,16 @@ def plot_parallel(spec, outcome):
     plt = pyplot()
     front = outcome.evaluations.iloc[outcome.front]
     axes_names, columns = [], []
-    for r in spec.parameters:
-        axes_names.append(f"{r.name}\n[{fmt(r.low)}, {fmt(r.high)}]")
+    for r in spec.parameters:  # each axis from the range's low end (0) to its high end (1), with units
+        axes_names.append(f"{r.name}\n0: {_quantity(r.name, r.low)}\n1: {_quantity(r.name, r.high)}")
         columns.append(np.array([to_unit(r, v) for v in front[parameter_column(r.name)]]))
     F = outcome.F[outcome.front]
     scaled = 1.0 - normalise(F, F.min(axis=0), F.max(axis=0))
-    for j, o in enumerate(spec.objectives):
-        axes_names.append(f"{o.metric}\n({o.direction}; 1 = best)")
+    for j, o in enumerate(spec.objectives):  # from the front's worst (0) to its best (1) value
+        values = front[spec.column(o.metric)].to_numpy(float)
+        worst, best = (values.min(), values.max()) if o.direction == "max" else (values.max(), values.min())
+        unit = spec.units[o.metric]
+        axes_names.append(f"{_wrapped(o.metric)} ({o.direction})\n0: {fmt(worst)} {unit}\n1: {fmt(best)} {unit}")
         columns.append(scaled[:, j])
     data = np.column_stack(columns)
     chosen = list(outcome.front).index(outcome.chosen)
@@ -111,7 +127,7 @@ def plot_parallel(spec, outcome):
     ax.plot(x, data[chosen], color="tab:orange", lw=2.5, label="chosen (knee)")
     ax.set_xticks(x, axes_names, fontsize=7)
     ax.set_ylim(-0.05, 1.05)
-    ax.set_ylabel("scaled value")
+    ax.set_ylabel("scaled value (see each axis)")
     ax.axvline(len(spec.parameters) - 0.5, color="k", lw=0.8)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -313,6 +329,8 @@ def report_blocks(spec, outcome, references, curves, command: str, paper: bool =
     table = outcome.evaluations
     chosen = table.iloc[outcome.chosen]
     failed = int((table["status"] != "ok").sum())
+    short_rows = short_designs(table)
+    short, short_front = int(short_rows.sum()), int(short_rows.iloc[outcome.front].sum())
     objectives = ", ".join(f"{o.direction} {spec.column(o.metric)}" for o in spec.objectives)
     constraints = "; ".join(f"{c.metric} {c.text}" for c in spec.constraints) or "none"
     last = outcome.convergence.iloc[-1]
@@ -322,7 +340,10 @@ def report_blocks(spec, outcome, references, curves, command: str, paper: bool =
                     f"{scenario_text(spec.scenario)} per design. Objectives: {objectives}. Constraints: "
                     f"{constraints}."),
               ("p", f"{len(table)} designs evaluated, {int(table['feasible'].sum())} feasible, {failed} failed to "
-                    f"simulate (kept in evaluations.csv as infeasible); {len(outcome.front)} on the Pareto front."),
+                    f"simulate (kept in evaluations.csv as infeasible), {short} ran but with fewer complete "
+                    f"cycles than asked for (their message says how many; with none they have no averages and "
+                    f"are infeasible); {len(outcome.front)} on the Pareto front"
+                    + (f", {short_front} of them with fewer cycles." if short_front else ".")),
               ("p", f"Hypervolume: objectives minimised (max objectives negated) and normalised so that 0 is the "
                     f"best and 1 the worst value on the final front; reference point ({', '.join([f'{REFERENCE:g}'] * len(spec.objectives))}). "
                     f"Final hypervolume {last['hypervolume']:.4g}."),
@@ -353,7 +374,20 @@ def report_blocks(spec, outcome, references, curves, command: str, paper: bool =
     if failed:
         first = table[table["status"] != "ok"].iloc[0]
         blocks.append(("warn", f"{failed} designs failed to simulate; the first, {first['design_id']}: {first['message']}"))
+    if short:
+        first = table[short_rows].iloc[0]
+        blocks.append(("warn", f"{short} designs have fewer complete cycles than the scenario asks for"
+                               f"{f' ({short_front} on the front)' if short_front else ''}; the first, "
+                               f"{first['design_id']}: {first['message']}"))
+    if short_rows.iloc[outcome.chosen]:
+        blocks.append(("warn", f"the chosen design has fewer cycles than asked for: {chosen['message']}"))
     return blocks
+
+
+def short_designs(table):
+    """The rows that ran but rest on fewer complete cycles than asked for (or none): status ok with
+    a message (the summary's note)."""
+    return (table["status"] == "ok") & (table["message"].fillna("").astype(str) != "")
 
 
 def optimise_to_folder(spec, out_dir, command: str, resume: bool = False, workers=None, scheduler=None,
@@ -388,6 +422,7 @@ def optimise_to_folder(spec, out_dir, command: str, resume: bool = False, worker
             "spec": spec.origin, "command": command, "method": spec.method, "population": spec.population,
             "generations": spec.generations, "seed": spec.seed, "evaluations": len(outcome.evaluations),
             "feasible": int(outcome.feasible.sum()), "failed": int((outcome.evaluations["status"] != "ok").sum()),
+            "too_few_cycles": int(short_designs(outcome.evaluations).sum()),
             "front_size": len(outcome.front), "chosen_design": row["design_id"],
             "objectives": [{"metric": o.metric, "direction": o.direction, "unit": spec.units[o.metric]}
                            for o in spec.objectives],
