@@ -19,12 +19,13 @@ from alpc.solver import integrate, newton_layout as NL, sundials
 
 #: summary numbers of the two solvers agree within the integration's error (as in
 #: tests/integration/test_baseline.py): 100 times the scenario's rtol relative (1e-4 for the
-#: convertor, 1e-3 for the car, whose brake work over a minute of driving moves by 3e-4), the
-#: near-zero residuals absolutely
+#: convertor, 1e-3 for the car), the near-zero residuals absolutely (in their summary unit: kJ,
+#: %); the friction brakes' work is one: with regeneration they take about 1 % of the braking
+#: (0.11 kJ of 145 kJ at the wheels; measured 1.5e-4 kJ apart, 1e-6 of the wheel work)
 RTOL_FACTOR = 100
 EXTREME_REL = 1e-3  # a sampled signal's minimum or maximum sits at a transient
 RESIDUALS = {"wheel_balance_error": 1e-4, "supply_line_storage_loss": 0.03, "supply_line_storage_loss_per_distance": 0.02,
-             "kinetic_energy_change": 1e-4, "energy_rating": 3e-3, "inertial_work_rating": 3e-3, "distance_rating": 3e-3}
+             "kinetic_energy_change": 1e-4, "energy_rating": 3e-3, "inertial_work_rating": 3e-3, "distance_rating": 3e-3, "brake_work": 1e-3}
 
 
 def _short_drive():
@@ -67,7 +68,9 @@ def test_nothing_depends_on_the_integrals():
             drive.direction[k], drive.previous_direction[k], drive.switch_time[k])
         y = drive.y[k, :V.N_INTEGRATED].copy()
         base = np.zeros(V.N_INTEGRATED)
-        evaluate_vehicle(t_out[k], y, Bk, base[:V.N_STATES], base[V.N_STATES:])
+        # each call from the same buffer: the regulator's outlet temperature starts its iteration
+        # from the last one (a signal slot), so a used buffer may differ in the last bits
+        evaluate_vehicle(t_out[k], y, Bk.copy(), base[:V.N_STATES], base[V.N_STATES:])
         for q in range(V.N_STATES, V.N_INTEGRATED):
             z = y.copy()
             z[q] = 10.0 * z[q] + 1.0
