@@ -9,6 +9,7 @@ import numpy as np
 from numba import carray, cfunc, types
 
 from alpc.solver.startup import cached_loads
+from alpc.solver import structured
 from alpc.solver import sundials as _sundials
 from alpc.solver.sundials import CV_NORMAL, CV_SUCCESS
 from alpc.solver.entry_points import N_BUFFER, SIGNALS_SCRATCH
@@ -44,10 +45,46 @@ def root(t, y, gout, user_data):
     return 0
 
 
+@cfunc(structured.linsys_signature, cache=True)
+def linsys(t, y, fy, matrix, jok, jcur, gamma, user_data, tmp1, tmp2, tmp3):
+    """CVODE's linear-system function (CVLsLinSysFn) for the structured Newton solver
+    (:mod:`alpc.solver.newton_layout`): unless CVODE may keep the saved Jacobian (``jok``), its
+    states' columns by CVODE's difference quotients (the integrals' columns are zero), then the
+    states' columns of M = I - gamma J."""
+    ws, n, nc = structured.workspace(matrix)
+    if jok == 0:
+        buf = carray(user_data, (N_BUFFER,), dtype=np.float64)
+        yd = carray(_nv_data(y), (N_INTEGRATED,))
+        fd = carray(_nv_data(fy), (N_INTEGRATED,))
+        ft = carray(_nv_data(tmp1), (N_INTEGRATED,))
+        flag = structured.begin_jacobian(ws, n, nc, yd, fd, tmp2)
+        if flag != CV_SUCCESS:
+            return -1
+        again = 1
+        while again:
+            for k in range(structured.passes(ws)):
+                structured.perturb(ws, n, nc, yd, k)
+                flag = evaluate(t, yd, buf[:L.N_PARAMS], ft[:L.N_STATES], ft[L.N_STATES:], buf[L.N_PARAMS:])
+                structured.restore(ws, n, nc, yd, k)
+                if flag != CV_SUCCESS:
+                    return flag
+                structured.store(ws, n, nc, k, ft, fd)
+            again = structured.finish_jacobian(ws, n, nc)
+        jcur[0] = 1
+    else:
+        jcur[0] = 0
+    structured.form_matrix(ws, n, nc, gamma)
+    return 0
+
+
+# the structured Newton solver's linear solver, compiled once for every model
+lsetup, lsolve, lgettype = structured.setup, structured.solve, structured.gettype
+
+
 # --- the output loop and the signals at the samples, compiled too ---------------------------
 # Both are C functions over plain pointers, like rhs and root, so that Python calls them through
 # ctypes whether they come from numba or from the native image (solver.startup.native_image), which
-# loads these same four functions' machine code without importing numba.
+# loads these same functions' machine code (startup.compiled.FUNCTIONS) without importing numba.
 _dptr = types.CPointer(types.double)
 advance_signature = types.intc(types.voidptr, types.voidptr, _dptr, _dptr, types.int64, types.CPointer(types.int64),
                                _dptr, types.int64, _dptr, _dptr, _dptr, _dptr)
