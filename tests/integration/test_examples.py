@@ -28,3 +28,19 @@ def test_drive_city_car_example():
     (_, ideal), (_, real) = module["main"](120.0)
     assert 1.05 < ideal["tank_initial_air_mass"] / real["tank_initial_air_mass"] < 1.15
     assert ideal["wheel_work_per_distance"] == pytest.approx(real["wheel_work_per_distance"], rel=0.02)
+
+
+@pytest.mark.parametrize("spec", sorted(p.name for p in EXAMPLES.glob("*.toml")))
+def test_every_example_spec_is_valid(spec, capsys):
+    """Oracle: the spec readers of the command each example's header names (its first
+    ``alpc COMMAND examples/NAME`` line): ``--dry-run`` accepts it (exit 0, nothing run), so no
+    shipped example is out of date with the spec format."""
+    import re
+
+    from alpc import cli
+
+    text = (EXAMPLES / spec).read_text()
+    command = re.search(rf"alpc (\w+) examples/{re.escape(spec)}", text)
+    assert command, f"{spec}: its header names no 'alpc COMMAND examples/{spec}' line"
+    assert cli.main([command.group(1), str(EXAMPLES / spec), "--dry-run"]) == 0
+    assert "dry run" in capsys.readouterr().out

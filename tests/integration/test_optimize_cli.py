@@ -173,3 +173,26 @@ def test_sigkill_mid_generation_then_resume_equals_uninterrupted(tmp_path):
         a = pd.read_parquet(killed / name).drop(columns="wall_s")
         b = pd.read_parquet(tmp_path / "whole" / name).drop(columns="wall_s")
         pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+def test_one_objective_writes_its_report_and_the_best_design(tmp_path):
+    """Oracle: the definition of a one-objective optimum: chosen.toml is the feasible design with
+    the largest torque of all evaluations (exactly), and the report and its figure (the objective
+    against each parameter, since one objective has no front) are written."""
+    from alpc.studies.runner import parameter_column
+
+    text = SPEC.replace("population = 6", "population = 4").replace("generations = 3", "generations = 2")
+    text = text.replace('efficiency_shaft_over_air_exergy = "max"\n', "")
+    spec = parse_optimize_spec(tomllib.loads(text), origin="one.toml")
+    assert len(spec.objectives) == 1
+    out = tmp_path / "one"
+    outcome = optimise_to_folder(spec, out, "test", workers=1, progress=False)
+    table = pd.read_csv(out / "evaluations.csv")
+    feasible = table[table["feasible"]]
+    best = feasible.loc[feasible["torque_mean [N m]"].idxmax()]
+    assert outcome.evaluations.iloc[outcome.chosen]["design_id"] == best["design_id"]
+    from alpc.parameters import load_parameter_set
+
+    chosen = load_parameter_set(str(out / "chosen.toml"))
+    assert chosen["convertor.area_ratio"] == pytest.approx(best[parameter_column("convertor.area_ratio")], rel=1e-9)
+    assert (out / "report.html").stat().st_size > 10_000 and (out / "figures" / "front.png").exists()

@@ -47,9 +47,12 @@ def _values(spec, frame):
 
 
 def plot_front(spec, outcome, references):
-    """All feasible designs (grey), the front (blue), the knee (star), base and paper's designs."""
+    """All feasible designs (grey), the front (blue), the knee (star), base and paper's designs;
+    with one objective there is no front to draw, so the objective against each parameter."""
     from alpc.io.figures import pyplot
 
+    if len(spec.objectives) == 1:
+        return plot_single_objective(spec, outcome, references)
     plt = pyplot()
     objectives = spec.objectives
     table = outcome.evaluations
@@ -80,6 +83,46 @@ def plot_front(spec, outcome, references):
         ax.axis("off")
     axes.flat[0].legend(fontsize=7)
     fig.suptitle("Pareto front" + (" (pairwise projections)" if n > 2 else ""), fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def plot_single_objective(spec, outcome, references):
+    """One objective: every feasible design's value against each searched parameter (grey), the
+    infeasible ones (red crosses), the best design (star) and the base design (square), so the optimum's position in its range and
+    the flatness of the objective around it can be read."""
+    from alpc.io.figures import pyplot
+    from alpc.parameters import SPECS_BY_NAME
+    from alpc.parameters.units import from_si
+
+    plt = pyplot()
+    objective = spec.objectives[0]
+    table = outcome.evaluations
+    ok, chosen = table[table["feasible"]], table.iloc[[outcome.chosen]]
+    broken = table[~table["feasible"] & (table["status"] == "ok")]  # simulated, outside a constraint
+    y = spec.column(objective.metric)
+    ranges = list(spec.parameters)
+    cols = min(len(ranges), 3)
+    rows = math.ceil(len(ranges) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.4 * rows), squeeze=False)
+    ref_ok = references[references["status"] == "ok"] if references is not None else None
+    for ax, r in zip(axes.flat, ranges):
+        x, p = parameter_column(r.name), SPECS_BY_NAME[r.name]
+        shown = lambda frame: [from_si(float(v), p) for v in frame[x]]  # noqa: E731 (the display unit)
+        ax.plot(shown(ok), ok[y], ".", color="0.6", ms=5, label="feasible designs")
+        if len(broken):
+            ax.plot(shown(broken), broken[y], "x", color="tab:red", ms=5, alpha=0.6, label="infeasible (constraints)")
+        ax.plot(shown(chosen), chosen[y], "*", color="tab:orange", ms=16, mec="k", label="best design")
+        if ref_ok is not None and len(ref_ok) and x in ref_ok:
+            base = ref_ok[ref_ok["label"] == "base"]
+            ax.plot(shown(base), base[y], "s", color="tab:red", ms=9, mec="k", label="base design")
+        ax.set_xlabel(f"{r.name} [{p.display_unit or '-'}]")
+        ax.set_ylabel(f"{_label(spec, objective.metric)} ({objective.direction})")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(ranges):]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle("The objective against each parameter", fontsize=10)
     fig.tight_layout()
     return fig
 
