@@ -59,3 +59,14 @@ def test_the_reference_model_agrees_with_a_cut_off():
     fast = simulate(pset, duration=20.0)
     ref = simulate_reference(pset, 20.0, t_eval=fast.t)
     np.testing.assert_allclose(np.mean(ref.signals["output_torque"]), np.mean(fast["output_torque"]), rtol=1e-2)
+
+
+def test_a_cut_off_too_short_to_finish_the_stroke_is_explained():
+    """Oracle: the isentrope again: cut off at 10 % of the stroke, the driving chamber's 0.7 MPa
+    falls by (V_c / V)^kappa to below the atmosphere's pressure before the stroke's end (its volume
+    grows 8.9-fold with the dead volume: 0.7 MPa abs x 8.9^-1.4 = 0.033 MPa), so the piston never reaches the switch position; the
+    run has no cycle and its note names the cut-off as the first remedy."""
+    pset = load_parameter_set("paper").with_values({"valve.cutoff": 0.1})
+    summary = simulate(pset, duration=20.0).summary()
+    assert summary["cycles"] == 0 and summary["torque_mean"] is None
+    assert "raise the supply cut-off (valve.cutoff = 0.1" in summary["note"]

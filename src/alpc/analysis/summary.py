@@ -170,16 +170,22 @@ def no_cycle_note(pset, stats: ConvertorStatistics) -> dict[str, Any]:
              f"{pset.quantity_text('load.external_torque')} + breakout {pset.quantity_text('motor.breakout_torque')}"
              f"{spring_text}) / displacement {pset.quantity_text('motor.displacement')}); the convertor delivers "
              f"at most about {d['stall_pressure'] * 1e-6:.3g} MPa at rest (supply pressure x area ratio less friction)")
+    cutoff = pset["valve.cutoff"]
+    # with expansion the driving force falls along the stroke: the piston may stop short of the
+    # switch position although the static limit is met at full admission
+    remedy = ("lower the load or raise the supply pressure or area ratio" if cutoff >= 1.0 else
+              f"raise the supply cut-off (valve.cutoff = {cutoff:g}: the supply shuts after {cutoff:.0%} of the "
+              f"stroke and the expanding air may not push the piston to the switch position), lower the load, or "
+              f"raise the supply pressure or area ratio")
     overshoot = (f" (more than the static limit: the first stroke's transient overshoots it, and the delivery "
                  f"check valves hold that peak in the line)" if reached > d["stall_pressure"] else "")
     if reached < d["breakout_pressure"]:
         return {"note": f"{head}: the motor did not break away: the delivery pressure reached {reached * 1e-6:.3g} MPa "
-                        f"gauge{overshoot}, {needs}; lower the load or raise the supply pressure or area ratio",
+                        f"gauge{overshoot}, {needs}; {remedy}",
                 "stall_state": "did not break away", **stall}
     if stats.speed_max > 0 and stats.speed_last < 0.01 * stats.speed_max and len(rev) < 2:
         return {"note": f"{head}: the motor broke away but stopped at t = {stats.last_moving:.3g} s: the delivery "
-                        f"pressure reached {reached * 1e-6:.3g} MPa gauge{overshoot}, {needs}; lower the load or raise "
-                        f"the supply pressure or area ratio",
+                        f"pressure reached {reached * 1e-6:.3g} MPa gauge{overshoot}, {needs}; {remedy}",
                 "stall_state": "stopped", **stall}
     # still working, only slowly: how long would MIN_REVERSALS take at the pace seen so far
     pace = (rev[-1] / len(rev)) if rev else duration
