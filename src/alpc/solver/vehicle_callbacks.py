@@ -2,7 +2,7 @@
 ``callbacks`` does for the convertor. The buffer's length depends on the drive cycle, whose
 sample count sits in the parameter slot ``K_N_CYCLE``."""
 import numpy as np
-from numba import carray, cfunc
+from numba import carray, cfunc, njit
 
 from alpc.model import vehicle_layout as V
 from alpc.model.vehicle_system import evaluate_vehicle, switch_function_vehicle
@@ -11,10 +11,17 @@ from alpc.solver import callbacks as _callbacks  # loads SUNDIALS first; shares 
 N_INTEGRATED = V.N_INTEGRATED
 
 
+@njit(cache=True)
+def whole_buffer(user_data):
+    """The car's buffer behind CVODE's user data: parameters, signals and the drive cycle's
+    arrays, as long as the cycle's sample count in ``K_N_CYCLE`` says."""
+    head = carray(user_data, (V.N_PARAMS,), dtype=np.float64)
+    return carray(user_data, (V.CYCLE_OFFSET + V.CYCLE_ARRAYS * int(head[V.K_N_CYCLE]),), dtype=np.float64)
+
+
 @cfunc(_callbacks.rhs_signature, cache=True)
 def rhs(t, y, ydot, user_data):
-    head = carray(user_data, (V.N_PARAMS,), dtype=np.float64)
-    buf = carray(user_data, (V.CYCLE_OFFSET + V.CYCLE_ARRAYS * int(head[V.K_N_CYCLE]),), dtype=np.float64)
+    buf = whole_buffer(user_data)
     dy = carray(_callbacks.nv_data(ydot), (N_INTEGRATED,))
     return evaluate_vehicle(t, carray(_callbacks.nv_data(y), (N_INTEGRATED,)), buf, dy[:V.N_STATES],
                             dy[V.N_STATES:])

@@ -2,13 +2,12 @@
 like ``callbacks.linsys`` does it for the convertor: the states' Jacobian columns by CVODE's own
 difference quotients over the car's compiled right-hand side (``model.vehicle_system``,
 unchanged), then the states' columns of M = I - gamma J."""
-import numpy as np
 from numba import carray, cfunc
 
 from alpc.model import vehicle_layout as V
 from alpc.model.vehicle_system import evaluate_vehicle
 from alpc.solver import callbacks as _callbacks  # loads SUNDIALS first; shares the linear solver
-from alpc.solver import structured
+from alpc.solver import structured, vehicle_callbacks
 from alpc.solver.sundials import CV_SUCCESS
 
 N_INTEGRATED = V.N_INTEGRATED
@@ -18,8 +17,7 @@ N_INTEGRATED = V.N_INTEGRATED
 def linsys(t, y, fy, matrix, jok, jcur, gamma, user_data, tmp1, tmp2, tmp3):
     ws, n, nc = structured.workspace(matrix)
     if jok == 0:
-        head = carray(user_data, (V.N_PARAMS,), dtype=np.float64)
-        buf = carray(user_data, (V.CYCLE_OFFSET + 3 * int(head[V.K_N_CYCLE]),), dtype=np.float64)
+        buf = vehicle_callbacks.whole_buffer(user_data)  # the cycle's arrays too (grade included)
         yd = carray(_callbacks.nv_data(y), (N_INTEGRATED,))
         fd = carray(_callbacks.nv_data(fy), (N_INTEGRATED,))
         ft = carray(_callbacks.nv_data(tmp1), (N_INTEGRATED,))

@@ -46,26 +46,40 @@ def _values(spec, frame):
                             spec.objectives)
 
 
+def _panel_grid(count: int):
+    """A figure of ``count`` panels, at most three to a row (the unused ones blank)."""
+    from alpc.io.figures import pyplot
+
+    cols = min(count, 3)
+    rows = math.ceil(count / cols)
+    fig, axes = pyplot().subplots(rows, cols, figsize=(5.2 * cols, 4.4 * rows), squeeze=False)
+    for ax in list(axes.flat)[count:]:
+        ax.axis("off")
+    return fig, list(axes.flat)[:count]
+
+
+def _finish(fig, axes, title: str):
+    axes[0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 def plot_front(spec, outcome, references):
     """All feasible designs (grey), the front (blue), the knee (star), base and paper's designs;
     with one objective there is no front to draw, so the objective against each parameter."""
-    from alpc.io.figures import pyplot
-
     if len(spec.objectives) == 1:
         return plot_single_objective(spec, outcome, references)
-    plt = pyplot()
     objectives = spec.objectives
     table = outcome.evaluations
     n = len(objectives)
     pairs = [(0, 1)] if n == 2 else [(i, j) for i in range(n) for j in range(i + 1, n)]
-    cols = min(len(pairs), 3)
-    rows = math.ceil(len(pairs) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.4 * rows), squeeze=False)
+    fig, axes = _panel_grid(len(pairs))
     ok = table[table["feasible"]]
     front = table.iloc[outcome.front]
     chosen = table.iloc[[outcome.chosen]]
     ref_ok = references[references["status"] == "ok"] if references is not None else None
-    for ax, (i, j) in zip(axes.flat, pairs):
+    for ax, (i, j) in zip(axes, pairs):
         xi, yj = spec.column(objectives[i].metric), spec.column(objectives[j].metric)
         ax.plot(ok[xi], ok[yj], ".", color="0.75", ms=4, label="feasible designs")
         ax.plot(front[xi], front[yj], "o", color="tab:blue", ms=5, label="Pareto front")
@@ -79,34 +93,25 @@ def plot_front(spec, outcome, references):
         ax.set_xlabel(f"{_label(spec, objectives[i].metric)} ({objectives[i].direction})")
         ax.set_ylabel(f"{_label(spec, objectives[j].metric)} ({objectives[j].direction})")
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(pairs):]:
-        ax.axis("off")
-    axes.flat[0].legend(fontsize=7)
-    fig.suptitle("Pareto front" + (" (pairwise projections)" if n > 2 else ""), fontsize=10)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, axes, "Pareto front" + (" (pairwise projections)" if n > 2 else ""))
 
 
 def plot_single_objective(spec, outcome, references):
     """One objective: every feasible design's value against each searched parameter (grey), the
-    infeasible ones (red crosses), the best design (star) and the base design (square), so the optimum's position in its range and
-    the flatness of the objective around it can be read."""
-    from alpc.io.figures import pyplot
+    infeasible ones (red crosses), the best design (star) and the base design (square), so the
+    optimum's position in its range and the flatness of the objective around it can be read."""
     from alpc.parameters import SPECS_BY_NAME
     from alpc.parameters.units import from_si
 
-    plt = pyplot()
     objective = spec.objectives[0]
     table = outcome.evaluations
     ok, chosen = table[table["feasible"]], table.iloc[[outcome.chosen]]
     broken = table[~table["feasible"] & (table["status"] == "ok")]  # simulated, outside a constraint
     y = spec.column(objective.metric)
     ranges = list(spec.parameters)
-    cols = min(len(ranges), 3)
-    rows = math.ceil(len(ranges) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.4 * rows), squeeze=False)
+    fig, axes = _panel_grid(len(ranges))
     ref_ok = references[references["status"] == "ok"] if references is not None else None
-    for ax, r in zip(axes.flat, ranges):
+    for ax, r in zip(axes, ranges):
         x, p = parameter_column(r.name), SPECS_BY_NAME[r.name]
         shown = lambda frame: [from_si(float(v), p) for v in frame[x]]  # noqa: E731 (the display unit)
         ax.plot(shown(ok), ok[y], ".", color="0.6", ms=5, label="feasible designs")
@@ -119,12 +124,7 @@ def plot_single_objective(spec, outcome, references):
         ax.set_xlabel(f"{r.name} [{p.display_unit or '-'}]")
         ax.set_ylabel(f"{_label(spec, objective.metric)} ({objective.direction})")
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(ranges):]:
-        ax.axis("off")
-    axes.flat[0].legend(fontsize=7)
-    fig.suptitle("The objective against each parameter", fontsize=10)
-    fig.tight_layout()
-    return fig
+    return _finish(fig, axes, "The objective against each parameter")
 
 
 def _wrapped(name: str, width: int = 18) -> str:
