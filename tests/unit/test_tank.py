@@ -7,19 +7,23 @@ from scipy.integrate import solve_ivp
 
 from alpc.model.vehicle_derived import initial_tank_mass, tank_wall_area
 from alpc.parameters import load_parameter_set
-from alpc.physics.real_gas import density_from_pressure, peng_robinson_state
+from alpc.physics.real_gas import density_from_pressure, real_gas_state
 from alpc.physics.tank import tank_rates
 
 CP = pytest.importorskip("CoolProp.CoolProp")
 R, CV, P_ATM, T_A = 287.0, 287.0 / 0.4, 101325.0, 293.15
 
 
-@pytest.mark.parametrize("temperature", [220.0, 250.0, 280.0, 320.0])
-def test_peng_robinson_density_within_2_percent_of_coolprop(temperature):
-    """Oracle: CoolProp air density over 0.1-35 MPa at 220-320 K; tolerance 2 % (the issue)."""
+@pytest.mark.parametrize("temperature", [200.0, 220.0, 250.0, 280.0, 300.0, 320.0])
+def test_real_gas_density_within_0_1_percent_of_coolprop(temperature):
+    """Oracle: CoolProp air density over 0.1-35 MPa at 200-320 K; tolerance 0.1 % (measured 0.023 % at
+    worst: the same equation of state, with alpc's R = 287 J/(kg K) for CoolProp's 287.05), and the
+    pressure back from that density to 0.1 % likewise."""
     for p in np.geomspace(0.1e6, 35e6, 25):
         rho = density_from_pressure(p, temperature, R, True)
-        assert rho == pytest.approx(CP.PropsSI("D", "P", p, "T", temperature, "Air"), rel=0.02), (p, temperature)
+        reference = CP.PropsSI("D", "P", p, "T", temperature, "Air")
+        assert rho == pytest.approx(reference, rel=1e-3), (p, temperature)
+        assert real_gas_state(reference, temperature, R, CV)[0] == pytest.approx(p, rel=1e-3), (p, temperature)
 
 
 def test_ideal_gas_is_10_percent_off_at_30_MPa():
@@ -55,11 +59,12 @@ def _blow_down(real, conductance, p_end, q=0.05, volume=0.175):
 
 def test_adiabatic_blow_down_matches_coolprop_isentrope():
     """Oracle: with the gas leaving at the tank state, the gas left in an adiabatic tank follows
-    its isentrope exactly; CoolProp's T(p = 10 MPa, s = s(30 MPa, 293.15 K)); tolerance 2 K."""
+    its isentrope exactly; CoolProp's T(p = 10 MPa, s = s(30 MPa, 293.15 K)); tolerance 0.3 K
+    (measured 0.07 K: alpc's constant c_v0 for air's)."""
     (m, T), _ = _blow_down(True, 0.0, 10e6 + P_ATM)
     s0 = CP.PropsSI("S", "P", 30e6 + P_ATM, "T", T_A, "Air")
     reference = CP.PropsSI("T", "P", 10e6 + P_ATM, "S", s0, "Air")
-    assert T == pytest.approx(reference, abs=2.0)
+    assert T == pytest.approx(reference, abs=0.3)
     assert T < 230.0  # a real cooling, not a trivially isothermal tank
 
 
@@ -71,19 +76,19 @@ def test_ideal_adiabatic_blow_down_closed_form():
 
 def test_isothermal_limit():
     """Oracle: a wall conductance far above the flow's cooling keeps T_t = T_a (0.05 K), and the
-    mass left is then CoolProp's density at 10 MPa, T_a (PR within 2 %)."""
+    mass left is then CoolProp's density at 10 MPa, T_a (0.1 %; measured 0.02 %)."""
     (m, T), _ = _blow_down(True, 1e7, 10e6 + P_ATM, q=0.01)
     assert T == pytest.approx(T_A, abs=0.05)
-    assert m / 0.175 == pytest.approx(CP.PropsSI("D", "P", 10e6 + P_ATM, "T", T_A, "Air"), rel=0.02)
+    assert m / 0.175 == pytest.approx(CP.PropsSI("D", "P", 10e6 + P_ATM, "T", T_A, "Air"), rel=1e-3)
 
 
 def test_energy_derivatives_are_consistent():
-    """Oracle: thermodynamic consistency of the compiled PR functions: (du/drho)_T from the
+    """Oracle: thermodynamic consistency of the compiled real-gas functions: (du/drho)_T from the
     pressure equals -(T dp/dT - p)/rho^2 by central differences, 1e-6 relative."""
     rho, T = 300.0, 260.0
-    p, dudrho, cv = peng_robinson_state(rho, T, R, CV)
+    p, dudrho, cv = real_gas_state(rho, T, R, CV)
     h = 1e-4 * T
-    dpdT = (peng_robinson_state(rho, T + h, R, CV)[0] - peng_robinson_state(rho, T - h, R, CV)[0]) / (2 * h)
+    dpdT = (real_gas_state(rho, T + h, R, CV)[0] - real_gas_state(rho, T - h, R, CV)[0]) / (2 * h)
     assert dudrho == pytest.approx(-(T * dpdT - p) / rho ** 2, rel=1e-6)
     assert cv > CV  # the real gas stores more energy per kelvin at high density
 
@@ -101,22 +106,22 @@ def _states():
 
 
 @pytest.mark.parametrize("pressure, temperature", _states())
-def test_closed_tank_exergy_real_gas_within_half_percent_of_coolprop(pressure, temperature):
+def test_closed_tank_exergy_real_gas_within_0_1_percent_of_coolprop(pressure, temperature):
     """Oracle: CoolProp's u and s of air (closed-system exergy against 1 atm, 293.15 K) over
-    0.5-35 MPa, 220-320 K; Peng-Robinson's departures bring it within 0.5 % (measured: 0.25 % at
-    worst)."""
+    0.5-35 MPa, 220-320 K; the real gas's departures bring it within 0.1 % (measured: 0.04 % at
+    worst, from alpc's constant c_v0)."""
     from alpc.analysis.energy import tank_exergy
 
     mass = 0.175 * CP.PropsSI("D", "P", pressure, "T", temperature, "Air")
     real = tank_exergy(mass, temperature, 0.175, R, CV, P_ATM, T_A, True)
-    assert real == pytest.approx(_coolprop_exergy(mass, temperature), rel=0.005)
+    assert real == pytest.approx(_coolprop_exergy(mass, temperature), rel=1e-3)
 
 
 def test_closed_tank_exergy_change_real_gas_beats_the_ideal_gas():
     """Oracle: CoolProp. The summary reports the change of the tank's exergy over a drive, a
     difference of two large numbers: from 30 MPa, 293 K to 28 MPa, 280 K (a cooled tank after a
-    cycle) Peng-Robinson gives it within 1 %, the ideal-gas relations are 2.6 % off (why the real
-    model is used for the real tank). At ambient the exergy is zero in both models."""
+    cycle) the real gas gives it within 0.1 % (measured 0.006 %), the ideal-gas relations are 2.6 %
+    off (why the real model is used for the real tank). At ambient the exergy is zero in both models."""
     from alpc.analysis.energy import tank_exergy
 
     m0 = 0.175 * CP.PropsSI("D", "P", 30e6, "T", 293.15, "Air")
@@ -127,7 +132,7 @@ def test_closed_tank_exergy_change_real_gas_beats_the_ideal_gas():
         return (tank_exergy(m0, 293.15, 0.175, R, CV, P_ATM, T_A, real)
                 - tank_exergy(m1, 280.0, 0.175, R, CV, P_ATM, T_A, real))
 
-    assert change(True) == pytest.approx(reference, rel=0.01)
+    assert change(True) == pytest.approx(reference, rel=1e-3)
     assert abs(change(False) / reference - 1) > 0.02
     ambient = 0.175 * density_from_pressure(P_ATM, T_A, R, True)
     assert abs(tank_exergy(ambient, T_A, 0.175, R, CV, P_ATM, T_A, True)) < 1e-6
@@ -140,10 +145,9 @@ def _throttle_cases():
 
 def test_regulator_outlet_temperature_against_coolprop():
     """Oracle: CoolProp's isenthalpic throttling, T(p_out, h = h(p_t, T_t)), for tanks at 1.2-30 MPa
-    and 200-300 K throttled to 0.15-1.1 MPa (the regulator's outlet). Tolerance 2.5 K: the shifted
-    Peng-Robinson air overstates the residual enthalpy by up to 2.3 kJ/kg at 5-20 MPa (measured: 2.2 K
-    at worst, 1 K colder on average), which no choice of its alpha slope or volume shift brings within
-    1 K while keeping the density within 2 % (docs/theory/vehicle.md#regulator-outlet-temperature)."""
+    and 200-300 K throttled to 0.15-1.1 MPa (the regulator's outlet). Tolerance 1 K (measured: 0.20 K
+    at worst, 0.04 K warmer on average; what remains is alpc's constant c_p0 for air's, which rises
+    0.3 % over 200-320 K; docs/theory/vehicle.md#regulator-outlet-temperature)."""
     from alpc.physics.real_gas import throttle_temperature
 
     errors = []
@@ -152,38 +156,78 @@ def test_regulator_outlet_temperature_against_coolprop():
         reference = CP.PropsSI("T", "P", p_out, "H", CP.PropsSI("H", "P", p, "T", T, "Air"), "Air")
         errors.append(throttle_temperature(rho, T, p_out, R, CV, 1.0) - reference)
     errors = np.array(errors)
-    assert np.abs(errors).max() < 2.5, np.abs(errors).max()
-    assert abs(errors.mean()) < 1.2
-    # the cooling itself is large: 30 MPa at 293 K gives about 252 K at 1.1 MPa
+    assert np.abs(errors).max() < 1.0, np.abs(errors).max()
+    assert abs(errors.mean()) < 0.2
+    # the cooling itself is large: 30 MPa at 293 K gives about 252 K at 1.1 MPa (CoolProp: 252.12 K)
     rho = density_from_pressure(30e6, 293.15, R, True)
-    assert throttle_temperature(rho, 293.15, 1.1e6, R, CV, 1.0) == pytest.approx(252.1, abs=2.5)
+    assert throttle_temperature(rho, 293.15, 1.1e6, R, CV, 1.0) == pytest.approx(252.12, abs=1.0)
 
 
 def test_throttling_keeps_the_enthalpy_and_the_ideal_gas_keeps_its_temperature():
-    """Oracle: the definition of the throttle: Peng-Robinson's h at the outlet state equals h at the
+    """Oracle: the definition of the throttle: the real gas's h at the outlet state equals h at the
     tank state (1e-9 relative); an ideal gas's enthalpy depends on T only, so it leaves at the tank's
     temperature (exact)."""
-    from alpc.physics.real_gas import gas_density, peng_robinson_properties, throttle_temperature
+    from alpc.physics.real_gas import gas_density, real_gas_properties, throttle_temperature
 
     rho = density_from_pressure(20e6, 240.0, R, True)
     T_out = throttle_temperature(rho, 240.0, 0.8e6, R, CV, 1.0)
-    h_in = peng_robinson_properties(rho, 240.0, R, CV)[1]
+    h_in = real_gas_properties(rho, 240.0, R, CV)[1]
     rho_out = gas_density(0.8e6, T_out, R, CV, 1.0, -1.0)
-    assert peng_robinson_properties(rho_out, T_out, R, CV)[0] == pytest.approx(0.8e6, rel=1e-10)
-    assert peng_robinson_properties(rho_out, T_out, R, CV)[1] == pytest.approx(h_in, rel=1e-9)
+    assert real_gas_properties(rho_out, T_out, R, CV)[0] == pytest.approx(0.8e6, rel=1e-10)
+    assert real_gas_properties(rho_out, T_out, R, CV)[1] == pytest.approx(h_in, rel=1e-9)
     assert throttle_temperature(rho, 240.0, 0.8e6, R, CV, 0.0) == 240.0
 
 
-def test_peng_robinson_cp_and_expansion_against_coolprop():
+def test_real_gas_cp_and_expansion_against_coolprop():
     """Oracle: CoolProp's c_p and isobaric expansion coefficient of air at 1-30 MPa, 220-300 K
-    (what the tank's free convection takes from the gas); tolerance 4 % (second derivatives of a
-    cubic; measured 2.5 % at worst)."""
-    from alpc.physics.real_gas import peng_robinson_properties
+    (what the tank's free convection takes from the gas); tolerance 0.5 % (measured: c_p 0.19 %,
+    from alpc's constant c_p0, and beta 0.03 % at worst)."""
+    from alpc.physics.real_gas import real_gas_properties
 
     for p in (1e6, 5e6, 10e6, 20e6, 30e6):
         for T in (220.0, 260.0, 300.0):
             rho = density_from_pressure(p, T, R, True)
-            _, _, cp, beta, _ = peng_robinson_properties(rho, T, R, CV)
-            assert cp == pytest.approx(CP.PropsSI("CPMASS", "P", p, "T", T, "Air"), rel=0.04), (p, T)
+            _, _, cp, beta, _ = real_gas_properties(rho, T, R, CV)
+            assert cp == pytest.approx(CP.PropsSI("CPMASS", "P", p, "T", T, "Air"), rel=5e-3), (p, T)
             assert beta == pytest.approx(CP.PropsSI("ISOBARIC_EXPANSION_COEFFICIENT", "P", p, "T", T, "Air"),
-                                         rel=0.04), (p, T)
+                                         rel=5e-3), (p, T)
+
+
+def test_ideal_gas_switch_is_the_ideal_gas():
+    """Oracle: the ideal gas p = rho R T with u = c_v0 T (exact): ``real`` = 0 keeps it unchanged."""
+    from alpc.physics.real_gas import gas_density, gas_state
+
+    for rho, T in ((1.2, 293.15), (300.0, 220.0)):
+        assert gas_state(rho, T, R, CV, 0.0) == (rho * R * T, 0.0, CV)
+        assert gas_density(rho * R * T, T, R, CV, 0.0, -1.0) == rho * R * T / (R * T)
+    assert density_from_pressure(30e6, 293.15, R, False) == 30e6 / (R * 293.15)
+
+
+def test_residual_helmholtz_is_the_published_sum():
+    """Oracle: the residual part of Lemmon et al. (2000) written term by term from its table,
+    alpha_r = sum N delta^d tau^t exp(-delta^l), with its derivatives by central differences;
+    1e-12 relative for the sum (the compiled one builds its powers by multiplication), 1e-6 for
+    the derivatives."""
+    import math
+
+    from alpc.physics.air_eos import D, L_EXP, N, T_EXP, residual_helmholtz
+
+    def alpha_r(delta, tau):
+        return sum(n * delta ** d * tau ** t * (math.exp(-delta ** l) if l else 1.0)
+                   for n, d, t, l in zip(N, D, T_EXP, L_EXP))
+
+    for delta in (0.01, 0.3, 1.0, 1.8):
+        for tau in (0.4, 0.6, 0.9):
+            a, ad, at, add, att, adt = residual_helmholtz(delta, tau)
+            assert a == pytest.approx(alpha_r(delta, tau), rel=1e-12)
+            h = 1e-5
+            assert ad == pytest.approx(delta * (alpha_r(delta * (1 + h), tau) - alpha_r(delta * (1 - h), tau))
+                                       / (2 * h * delta), rel=1e-6)
+            assert at == pytest.approx(tau * (alpha_r(delta, tau * (1 + h)) - alpha_r(delta, tau * (1 - h)))
+                                       / (2 * h * tau), rel=1e-6)
+            assert att == pytest.approx((residual_helmholtz(delta, tau * (1 + h))[2]
+                                         - residual_helmholtz(delta, tau * (1 - h))[2]) / (2 * h) - at, rel=1e-6)
+            assert add == pytest.approx((residual_helmholtz(delta * (1 + h), tau)[1]
+                                         - residual_helmholtz(delta * (1 - h), tau)[1]) / (2 * h) - ad, rel=1e-6)
+            assert adt == pytest.approx((residual_helmholtz(delta * (1 + h), tau)[2]
+                                         - residual_helmholtz(delta * (1 - h), tau)[2]) / (2 * h), rel=1e-6)

@@ -42,10 +42,11 @@ def test_viscosity_and_conductivity_against_coolprop():
 
 def test_dew_line_against_coolprop():
     """Oracle: CoolProp's dew-point temperature of air (pseudo-pure, quality 1) over 0.1-3.7 MPa;
-    0.5 K. Above the critical pressure the limit is the critical temperature (132.5 K)."""
+    0.5 K. Above the critical pressure the limit is the critical temperature (Lemmon et al. 2000:
+132.5306 K)."""
     for p in np.geomspace(0.1e6, 3.7e6, 20):
         assert dew_temperature(p) == pytest.approx(CP.PropsSI("T", "P", p, "Q", 1, "Air"), abs=0.5), p
-    assert dew_temperature(30e6) == pytest.approx(132.5)
+    assert dew_temperature(30e6) == pytest.approx(132.5306)
 
 
 def test_churchill_chu_as_written():

@@ -27,8 +27,8 @@ def tank_exergy(mass, temperature, volume, gas_constant, cv, ambient_pressure, a
                 real: bool = False) -> float:
     """Closed-system exergy [J] of the tank air against the dead state (p_a, T_a):
     m [(u - u_a) + p_a (v - v_a) - T_a (s - s_a)] at its density and temperature, with the
-    ideal-gas relations or (``real``) Peng-Robinson's departures from them
-    (:func:`alpc.physics.real_gas.peng_robinson_departures`; the dead state too, so that a tank at
+    ideal-gas relations or (``real``) the real gas's departures from them
+    (:func:`alpc.physics.real_gas.real_gas_departures`; the dead state too, so that a tank at
     ambient has no exergy in either model).
 
     >>> x = tank_exergy(1.2 * 0.175, 293.15, 0.175, 287.0, 717.5, 287.0 * 1.2 * 293.15, 293.15)
@@ -40,11 +40,11 @@ def tank_exergy(mass, temperature, volume, gas_constant, cv, ambient_pressure, a
     R, T, Ta, pa = gas_constant, temperature, ambient_temperature, ambient_pressure
     v = volume / mass
     if real:
-        from alpc.physics.real_gas import density_from_pressure, peng_robinson_departures
+        from alpc.physics.real_gas import density_from_pressure, real_gas_departures
 
         va = 1.0 / density_from_pressure(pa, Ta, R, True)
-        du, ds_dep = peng_robinson_departures(1.0 / v, T, R)
-        du_a, ds_a = peng_robinson_departures(1.0 / va, Ta, R)
+        du, ds_dep = real_gas_departures(1.0 / v, T, R)
+        du_a, ds_a = real_gas_departures(1.0 / va, Ta, R)
         du, ds_dep = du - du_a, ds_dep - ds_a
     else:
         va = R * Ta / pa

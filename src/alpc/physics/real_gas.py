@@ -1,160 +1,130 @@
-"""Peng-Robinson equation of state for air with a constant volume translation (docs/theory/vehicle.md#tank).
+"""Real-gas air for the tank and the regulator: the residual part of the reference equation of state
+of Lemmon et al. (2000) on alpc's own ideal gas (docs/theory/vehicle.md#real-gas-the-reference-equation-of-state-of-air).
 
-Per unit mass, with the specific volume v = 1/rho [m^3/kg] shifted by ``VOLUME_SHIFT`` s
-(v_PR = v - s, Peneloux's idea with a constant chosen for air):
+Why this equation: the regulator cools the air by isenthalpic throttling, and its outlet temperature
+is set by the tank air's residual enthalpy; a cubic equation (Peng-Robinson, shifted or not) misses it
+by up to 2 K at 5-20 MPa, the reference equation of air meets CoolProp within 0.1 K.
 
-    p = R T/(v_PR - b) - a alpha(T)/(v_PR^2 + 2 b v_PR - b^2),
-    a = 0.45724 R^2 T_c^2/p_c,  b = 0.07780 R T_c/p_c,
-    alpha = (1 + k (1 - sqrt(T/T_c)))^2,  k = 0.37464 + 1.54226 omega - 0.26992 omega^2.
+The specific Helmholtz energy is a = a_ig(T, rho) + R T alpha_r(delta, tau) with
+delta = rho/rho_r, tau = T_r/T and alpha_r from :mod:`alpc.physics.air_eos`. The ideal-gas part a_ig is
+alpc's own: constant ``cv_ideal`` = c_v0 and ``gas_constant`` = R (the ``gas.*`` parameters), and
+R also scales the residual part, so that ``real`` = 0 (the ideal gas) and ``real`` = 1 differ by
+the residual part alone and every enthalpy alpc takes has the same reference (h = c_p0 T of the
+ideal gas at T = 0). Lemmon's own ideal part (a c_p0(T) of air rising 0.3 % from 200 to 320 K) is not
+used: with alpc's c_p0 = 1004.5 J/(kg K) the throttled temperature moves by less than 0.1 K, and
+the convertor downstream, an ideal gas of the same c_v0, stays consistent with the tank. In the
+scaled derivatives A = alpha_r, A_d = delta dA/d delta, A_t = tau dA/d tau, A_dd, A_tt, A_dt
+(alpc.physics.air_eos.residual_helmholtz):
 
-The internal energy follows from (du/dv)_T = T (dp/dT)_v - p and the heat capacity from
-c_v = c_v0 + T a alpha''(T)/(2 sqrt(2) b) ln((v_PR + (1 + sqrt 2) b)/(v_PR + (1 - sqrt 2) b)).
-The departures from the ideal gas at the same T and v, for the closed tank's exergy, follow by
-integrating from v = infinity: with L = ln((v_PR + (1 + sqrt 2) b)/(v_PR + (1 - sqrt 2) b)),
-u - u_ig = a (T alpha' - alpha) L/(2 sqrt 2 b) and s - s_ig = R ln((v_PR - b)/v) + a alpha' L/(2 sqrt 2 b).
-Air as a pseudo-pure fluid: T_c = 132.5 K, p_c = 3.786 MPa, omega = 0.035 [L]. Untranslated PR is
-up to 8 % dense at 35 MPa, 220 K against CoolProp; the shift s = 1.2e-4 m^3/kg [C, fitted to
-CoolProp over 0.1-35 MPa, 220-320 K] brings it within 1.4 %. Valid for the gas phase above
-about 150 K.
+    p = rho R T (1 + A_d),                       (dp/drho)_T = R T (1 + 2 A_d + A_dd),
+    (dp/dT)_rho = rho R (1 + A_d - A_dt),        u - u_ig = R T A_t,   (du/drho)_T = R T A_dt/rho,
+    c_v = c_v0 - R A_tt,                         h = c_v0 T + R T (1 + A_t + A_d),
+    s - s_ig = R (A_t - A)   (against the ideal gas at the same T and rho).
+
+Valid for the gas and the supercritical fluid; the model's states (above the dew line, below 35 MPa)
+lie well inside the equation's range (59.75-2000 K, up to 2000 MPa).
 """
-import math
-
 from numba import njit
 
-CRITICAL_TEMPERATURE = 132.5     # [K]  air, pseudo-pure [L]
-CRITICAL_PRESSURE = 3.786e6      # [Pa] [L]
-ACENTRIC_FACTOR = 0.035          # [-]  [L]
-VOLUME_SHIFT = 1.2e-4            # [m^3/kg] [C]
-_SQRT2 = math.sqrt(2.0)
+from alpc.physics.air_eos import (CRITICAL_PRESSURE, CRITICAL_TEMPERATURE, REDUCING_DENSITY,  # noqa: F401
+                                  REDUCING_TEMPERATURE, residual_helmholtz)
 
 
 @njit(cache=True)
-def peng_robinson_state(density, temperature, gas_constant, cv_ideal):
+def real_gas_state(density, temperature, gas_constant, cv_ideal):
     """Pressure [Pa abs], (du/drho)_T [J m^3/kg^2] and c_v [J/(kg K)] of air at ``density``
     [kg/m^3] and ``temperature`` [K]; ``cv_ideal`` [J/(kg K)] is the ideal-gas part.
 
-    >>> p, dudrho, cv = peng_robinson_state(1.2, 293.15, 287.0, 717.5)
+    >>> p, dudrho, cv = real_gas_state(1.2, 293.15, 287.0, 717.5)
     >>> round(p / (1.2 * 287.0 * 293.15), 3)   # nearly ideal at 1 bar
     1.0
     """
-    R, Tc, pc = gas_constant, CRITICAL_TEMPERATURE, CRITICAL_PRESSURE
-    a = 0.45724 * R * R * Tc * Tc / pc
-    b = 0.07780 * R * Tc / pc
-    k = 0.37464 + 1.54226 * ACENTRIC_FACTOR - 0.26992 * ACENTRIC_FACTOR ** 2
-    v = 1.0 / density - VOLUME_SHIFT
-    sq = math.sqrt(temperature / Tc)
-    alpha = (1.0 + k * (1.0 - sq)) ** 2
-    dalpha = -k * (1.0 + k * (1.0 - sq)) / math.sqrt(temperature * Tc)       # d alpha / dT
-    d2alpha = 0.5 * k * (1.0 + k) / (math.sqrt(Tc) * temperature ** 1.5)    # d2 alpha / dT2
-    denominator = v * v + 2.0 * b * v - b * b
-    p = R * temperature / (v - b) - a * alpha / denominator
-    dpdT = R / (v - b) - a * dalpha / denominator
-    dudv = temperature * dpdT - p                       # (du/dv)_T
-    dudrho = -dudv / (density * density)                # dv = -drho/rho^2
-    cv = cv_ideal + temperature * a * d2alpha / (2.0 * _SQRT2 * b) * math.log(
-        (v + (1.0 + _SQRT2) * b) / (v + (1.0 - _SQRT2) * b))
-    return p, dudrho, cv
+    R, T = gas_constant, temperature
+    a, ad, at, add, att, adt = residual_helmholtz(density / REDUCING_DENSITY, REDUCING_TEMPERATURE / T)
+    return density * R * T * (1.0 + ad), R * T * adt / density, cv_ideal - R * att
 
 
 @njit(cache=True)
 def gas_state(density, temperature, gas_constant, cv_ideal, real):
-    """(p [Pa abs], (du/drho)_T, c_v) for the ideal gas (``real`` = 0) or Peng-Robinson (1)."""
+    """(p [Pa abs], (du/drho)_T, c_v) for the ideal gas (``real`` = 0) or the real gas (1)."""
     if real > 0.5:
-        return peng_robinson_state(density, temperature, gas_constant, cv_ideal)
+        return real_gas_state(density, temperature, gas_constant, cv_ideal)
     return density * gas_constant * temperature, 0.0, cv_ideal
 
 
-def peng_robinson_departures(density, temperature, gas_constant):
+@njit(cache=True)
+def real_gas_departures(density, temperature, gas_constant):
     """(u - u_ig [J/kg], s - s_ig [J/(kg K)]) of air at ``density`` [kg/m^3] and ``temperature``
     [K], against the ideal gas at the same temperature and specific volume.
 
-    >>> du, ds = peng_robinson_departures(1.2, 293.15, 287.0)   # 1 bar: about 0.1 % of c_v T
+    >>> du, ds = real_gas_departures(1.2, 293.15, 287.0)   # 1 bar: about 0.1 % of c_v T
     >>> round(du / (717.5 * 293.15), 4), round(ds / 287.0, 4)
-    (-0.0011, -0.0023)
-    >>> du, ds = peng_robinson_departures(300.0, 293.15, 287.0)  # 30 MPa: attraction lowers u by a quarter
+    (-0.001, -0.0021)
+    >>> du, ds = real_gas_departures(300.0, 293.15, 287.0)  # 30 MPa: attraction lowers u by a quarter
     >>> round(du / (717.5 * 293.15), 2)
     -0.24
     """
-    R, Tc, pc = gas_constant, CRITICAL_TEMPERATURE, CRITICAL_PRESSURE
-    a = 0.45724 * R * R * Tc * Tc / pc
-    b = 0.07780 * R * Tc / pc
-    k = 0.37464 + 1.54226 * ACENTRIC_FACTOR - 0.26992 * ACENTRIC_FACTOR ** 2
-    v = 1.0 / density
-    v_pr = v - VOLUME_SHIFT
-    sq = math.sqrt(temperature / Tc)
-    alpha = (1.0 + k * (1.0 - sq)) ** 2
-    dalpha = -k * (1.0 + k * (1.0 - sq)) / math.sqrt(temperature * Tc)
-    log_term = math.log((v_pr + (1.0 + _SQRT2) * b) / (v_pr + (1.0 - _SQRT2) * b)) / (2.0 * _SQRT2 * b)
-    du = a * (temperature * dalpha - alpha) * log_term
-    ds = R * math.log((v_pr - b) / v) + a * dalpha * log_term
-    return du, ds
-
-
-def density_from_pressure(pressure, temperature, gas_constant, real) -> float:
-    """Density [kg/m^3] at ``pressure`` [Pa abs] and ``temperature`` [K] (bracketed root)."""
-    from scipy.optimize import brentq
-
-    if not real:
-        return pressure / (gas_constant * temperature)
-    ideal = pressure / (gas_constant * temperature)
-    upper = 0.999 / (0.07780 * gas_constant * CRITICAL_TEMPERATURE / CRITICAL_PRESSURE + VOLUME_SHIFT)
-    return brentq(lambda rho: peng_robinson_state(rho, temperature, gas_constant, 0.0)[0] - pressure,
-                  1e-3 * ideal, upper, xtol=1e-12, rtol=1e-13)
+    R, T = gas_constant, temperature
+    a, ad, at, add, att, adt = residual_helmholtz(density / REDUCING_DENSITY, REDUCING_TEMPERATURE / T)
+    return R * T * at, R * (at - a)
 
 
 @njit(cache=True)
-def peng_robinson_properties(density, temperature, gas_constant, cv_ideal):
-    """(p [Pa abs], h [J/kg], c_p [J/(kg K)], beta [1/K], (dp/drho)_T [Pa m^3/kg]) of the shifted
-    Peng-Robinson air at ``density`` [kg/m^3] and ``temperature`` [K]: the enthalpy
-    h = c_v0 T + (u - u_ig) + p/rho (zero at T = 0 of the ideal gas, the reference of every
-    enthalpy difference alpc takes), the isobaric heat capacity
-    c_p = c_v + T (dp/dT)_rho^2 / (rho^2 (dp/drho)_T) and the expansion coefficient
-    beta = (dp/dT)_rho / (rho (dp/drho)_T).
+def real_gas_properties(density, temperature, gas_constant, cv_ideal):
+    """(p [Pa abs], h [J/kg], c_p [J/(kg K)], beta [1/K], (dp/drho)_T [Pa m^3/kg]) of air at
+    ``density`` [kg/m^3] and ``temperature`` [K]: the enthalpy h = c_v0 T + (u - u_ig) + p/rho
+    (zero at T = 0 of the ideal gas, the reference of every enthalpy difference alpc takes), the
+    isobaric heat capacity c_p = c_v + T (dp/dT)_rho^2 / (rho^2 (dp/drho)_T) and the expansion
+    coefficient beta = (dp/dT)_rho / (rho (dp/drho)_T).
 
-    >>> p, h, cp, beta, dpdrho = peng_robinson_properties(1.2, 293.15, 287.0, 717.5)
+    >>> p, h, cp, beta, dpdrho = real_gas_properties(1.2, 293.15, 287.0, 717.5)
     >>> round(h / (1004.5 * 293.15), 3), round(cp / 1004.5, 3), round(beta * 293.15, 3)  # nearly ideal at 1 bar
     (0.999, 1.002, 1.003)
     """
-    R, Tc, pc = gas_constant, CRITICAL_TEMPERATURE, CRITICAL_PRESSURE
-    a = 0.45724 * R * R * Tc * Tc / pc
-    b = 0.07780 * R * Tc / pc
-    k = 0.37464 + 1.54226 * ACENTRIC_FACTOR - 0.26992 * ACENTRIC_FACTOR ** 2
-    v = 1.0 / density - VOLUME_SHIFT
-    sq = math.sqrt(temperature / Tc)
-    alpha = (1.0 + k * (1.0 - sq)) ** 2
-    dalpha = -k * (1.0 + k * (1.0 - sq)) / math.sqrt(temperature * Tc)
-    d2alpha = 0.5 * k * (1.0 + k) / (math.sqrt(Tc) * temperature ** 1.5)
-    denominator = v * v + 2.0 * b * v - b * b
-    p = R * temperature / (v - b) - a * alpha / denominator
-    dpdT = R / (v - b) - a * dalpha / denominator
-    dpdv = -R * temperature / (v - b) ** 2 + a * alpha * (2.0 * v + 2.0 * b) / denominator ** 2
-    dpdrho = -dpdv / (density * density)
-    log_term = math.log((v + (1.0 + _SQRT2) * b) / (v + (1.0 - _SQRT2) * b)) / (2.0 * _SQRT2 * b)
-    u_departure = a * (temperature * dalpha - alpha) * log_term
-    cv = cv_ideal + temperature * a * d2alpha * log_term
-    h = cv_ideal * temperature + u_departure + p / density
-    cp = cv + temperature * dpdT * dpdT / (density * density * dpdrho)
-    beta = dpdT / (density * dpdrho)
+    R, T, rho = gas_constant, temperature, density
+    a, ad, at, add, att, adt = residual_helmholtz(rho / REDUCING_DENSITY, REDUCING_TEMPERATURE / T)
+    p = rho * R * T * (1.0 + ad)
+    dpdrho = R * T * (1.0 + 2.0 * ad + add)
+    dpdT = rho * R * (1.0 + ad - adt)
+    cv = cv_ideal - R * att
+    h = cv_ideal * T + R * T * (1.0 + at + ad)
+    cp = cv + T * dpdT * dpdT / (rho * rho * dpdrho)
+    beta = dpdT / (rho * dpdrho)
     return p, h, cp, beta, dpdrho
+
+
+def density_from_pressure(pressure, temperature, gas_constant, real) -> float:
+    """Density [kg/m^3] at ``pressure`` [Pa abs] and ``temperature`` [K] (a bracketed root; above
+    the critical temperature, where the isotherm rises monotonically, the only one)."""
+    from scipy.optimize import brentq
+
+    ideal = pressure / (gas_constant * temperature)
+    if not real:
+        return ideal
+    upper = 3.3 * REDUCING_DENSITY  # about 1000 kg/m^3, denser than liquid air at its triple point
+    return brentq(lambda rho: real_gas_state(rho, temperature, gas_constant, 0.0)[0] - pressure,
+                  1e-3 * ideal, upper, xtol=1e-12, rtol=1e-13)
 
 
 @njit(cache=True)
 def gas_density(pressure, temperature, gas_constant, cv_ideal, real, guess):
     """Density [kg/m^3] of the gas phase at ``pressure`` [Pa abs] and ``temperature`` [K]: the ideal
-    gas, or Newton's method on the shifted Peng-Robinson pressure from ``guess`` (or the ideal-gas
-    density if ``guess`` <= 0), which finds the gas root wherever the gas phase exists (the
-    regulator outlet: at most a few MPa, above the dew line)."""
+    gas, or Newton's method on the real-gas pressure from ``guess`` (or the ideal-gas density if
+    ``guess`` <= 0), which finds the gas root wherever the gas phase exists (the regulator outlet:
+    at most a few MPa, above the dew line)."""
     ideal = pressure / (gas_constant * temperature)
     if real < 0.5:
         return ideal
+    R, T = gas_constant, temperature
+    tau = REDUCING_TEMPERATURE / T
     rho = guess if guess > 0.0 else ideal
     for _ in range(50):
-        p, h, cp, beta, dpdrho = peng_robinson_properties(rho, temperature, gas_constant, cv_ideal)
+        a, ad, at, add, att, adt = residual_helmholtz(rho / REDUCING_DENSITY, tau)
+        dpdrho = R * T * (1.0 + 2.0 * ad + add)
         if dpdrho <= 0.0:  # inside the spinodal: back towards the ideal gas
             rho = 0.5 * (rho + ideal)
             continue
-        step = (p - pressure) / dpdrho
-        rho_new = rho - step
+        rho_new = rho - (rho * R * T * (1.0 + ad) - pressure) / dpdrho
         if rho_new <= 0.0:
             rho_new = 0.5 * rho
         if abs(rho_new - rho) <= 1e-14 * rho:
@@ -166,23 +136,39 @@ def gas_density(pressure, temperature, gas_constant, cv_ideal, real, guess):
 @njit(cache=True)
 def throttle_temperature(density, temperature, pressure_out, gas_constant, cv_ideal, real, guess=-1.0):
     """[K] the temperature after an adiabatic throttle (h_out = h_in, docs/theory/vehicle.md#regulator)
-    from the gas at ``density`` [kg/m^3] and ``temperature`` [K] to ``pressure_out`` [Pa abs], by
-    Newton's method on h(p_out, T) with the real c_p, from ``guess`` [K] (the last answer, when the
-    caller keeps it; the inlet temperature if ``guess`` <= 0) to 1e-13 of T; the ideal gas
-    (``real`` = 0) keeps its temperature."""
+    from the gas at ``density`` [kg/m^3] and ``temperature`` [K] to ``pressure_out`` [Pa abs]; the
+    ideal gas (``real`` = 0) keeps its temperature. Newton's method on both outlet equations at once,
+    p(rho, T) = p_out and h(rho, T) = h_in, in the unknowns (rho, T): one evaluation of the equation
+    of state per step, from ``guess`` [K] (the last answer, when the caller keeps it; the inlet
+    temperature if ``guess`` <= 0) and the ideal-gas density, to 1e-13 of T. Its Jacobian:
+    (dh/dT)_rho = c_v0 + R (1 + A_d - A_tt - A_dt), (dh/drho)_T = R T (A_d + A_dd + A_dt)/rho."""
     if real < 0.5:
         return temperature
-    h_in = peng_robinson_properties(density, temperature, gas_constant, cv_ideal)[1]
+    R, cv0, p_out = gas_constant, cv_ideal, pressure_out
+    h_in = real_gas_properties(density, temperature, R, cv0)[1]
     T = guess if guess > 0.3 * temperature else temperature
-    rho = -1.0
+    rho = p_out / (R * T)
     for _ in range(60):
-        rho = gas_density(pressure_out, T, gas_constant, cv_ideal, real, rho)
-        p, h, cp, beta, dpdrho = peng_robinson_properties(rho, T, gas_constant, cv_ideal)
-        step = (h - h_in) / cp
-        T_new = T - step
+        a, ad, at, add, att, adt = residual_helmholtz(rho / REDUCING_DENSITY, REDUCING_TEMPERATURE / T)
+        RT = R * T
+        p_rho = RT * (1.0 + 2.0 * ad + add)
+        if p_rho <= 0.0:  # inside the spinodal: back towards the ideal gas
+            rho = 0.5 * (rho + p_out / RT)
+            continue
+        p_T = rho * R * (1.0 + ad - adt)
+        h_rho = RT * (ad + add + adt) / rho
+        h_T = cv0 + R * (1.0 + ad - att - adt)
+        f_p = rho * RT * (1.0 + ad) - p_out
+        f_h = cv0 * T + RT * (1.0 + at + ad) - h_in
+        det = p_rho * h_T - p_T * h_rho
+        d_rho = (f_p * h_T - f_h * p_T) / det
+        d_T = (p_rho * f_h - h_rho * f_p) / det
+        rho_new, T_new = rho - d_rho, T - d_T
+        if rho_new <= 0.0:
+            rho_new = 0.5 * rho
         if T_new < 0.3 * T:
             T_new = 0.3 * T
-        if abs(T_new - T) <= 1e-13 * T:
+        if abs(T_new - T) <= 1e-13 * T and abs(rho_new - rho) <= 1e-12 * rho:
             return T_new
-        T = T_new
+        rho, T = rho_new, T_new
     return T

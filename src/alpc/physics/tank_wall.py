@@ -10,15 +10,15 @@ correlation of Churchill and Chu (1975) for a horizontal cylinder of diameter D 
     Nu_D = {0.60 + 0.387 Ra_D^(1/6) / [1 + (0.559/Pr)^(9/16)]^(8/27)}^2,
     Ra_D = g beta |dT| D^3 rho^2 c_p / (mu k),   Pr = mu c_p / k,   h = Nu_D k / D,
 
-inside with the tank gas's properties (Peng-Robinson c_p and beta; viscosity and conductivity of
-:func:`air_transport`), outside with ambient air at 1 atm. ``|dT|`` is smoothed as
+inside with the tank gas's properties (c_p and beta of alpc.physics.real_gas; viscosity and
+conductivity of :func:`air_transport`), outside with ambient air at 1 atm. ``|dT|`` is smoothed as
 sqrt(dT^2 + (0.5 K)^2) so that h stays smooth through dT = 0 (Ra^(1/6) has no slope there).
 """
 import math
 
 from numba import njit
 
-from alpc.physics.real_gas import CRITICAL_PRESSURE, CRITICAL_TEMPERATURE, peng_robinson_properties
+from alpc.physics.real_gas import CRITICAL_PRESSURE, CRITICAL_TEMPERATURE, real_gas_properties
 
 GRAVITY = 9.80665
 DT_SMOOTH = 0.5  # [K] the temperature difference below which |dT| is rounded off [A]
@@ -80,10 +80,10 @@ def free_convection_coefficient(density, temperature, cp, beta, delta_t, diamete
 
 @njit(cache=True)
 def inner_coefficient(density, gas_temperature, wall_temperature, diameter, gas_constant, cv_ideal, real):
-    """h_i [W/(m^2 K)] between the tank gas and its wall; the gas's c_p and beta from Peng-Robinson
+    """h_i [W/(m^2 K)] between the tank gas and its wall; the gas's c_p and beta from the real gas
     (``real`` = 1) or the ideal gas."""
     if real > 0.5:
-        p, h, cp, beta, dpdrho = peng_robinson_properties(density, gas_temperature, gas_constant, cv_ideal)
+        p, h, cp, beta, dpdrho = real_gas_properties(density, gas_temperature, gas_constant, cv_ideal)
     else:
         cp, beta = cv_ideal + gas_constant, 1.0 / gas_temperature
     return free_convection_coefficient(density, gas_temperature, cp, beta, wall_temperature - gas_temperature,
