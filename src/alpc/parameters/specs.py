@@ -227,7 +227,7 @@ SPECS: tuple[ParameterSpec, ...] = (
     _p("tank.volume", "V_t", "m^3", "L", "air tank volume", **POS, high=10.0),
     _p("tank.initial_pressure", "p_t0", "Pa", "MPa", "tank pressure at the start (full tank), gauge", **POS,
        high=1e8, pressure_reference="gauge"),
-    _p("tank.gas_model", "", "", "", "ideal gas or real gas (Peng-Robinson with volume shift)", kind="choice",
+    _p("tank.gas_model", "", "", "", "ideal gas or real gas (reference equation of state of air, Lemmon et al. 2000)", kind="choice",
        choices=("ideal", "real")),
     _p("tank.heat_transfer_coefficient", "h_t", "W/(m^2*K)", "W/(m^2*K)", "gas-wall heat transfer in the tank "
        "(wall at ambient temperature)", low=0.0, high=1e6),
