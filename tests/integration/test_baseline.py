@@ -230,6 +230,7 @@ def test_drive(folder):
     old.pop("solver", None)  # the steps differ by design (module docstring)
     assert_same(old, summary, "summary", CAR_REL, CAR_ABS)
     old_parameters = json.loads((BASELINE / "drive_short_summary.json").read_text()).get("parameters", {})
+    old_parameters["tank.gas_model"] = "peng-robinson"  # 0.2's "real" gas, by today's name (city-car-0.2.toml)
     assert_same(old_parameters, summary["parameters"], "summary.parameters")
     assert_same_table(BASELINE / "drive_short_timeseries.csv", read_table(folder / "drv" / "timeseries.csv"), 20,
                       CAR_REL, CAR_ABS, only=CAR_SLOW, scaled=CAR_REL)

@@ -231,3 +231,26 @@ def test_residual_helmholtz_is_the_published_sum():
                                          - residual_helmholtz(delta * (1 - h), tau)[1]) / (2 * h) - ad, rel=1e-6)
             assert adt == pytest.approx((residual_helmholtz(delta * (1 + h), tau)[2]
                                          - residual_helmholtz(delta * (1 - h), tau)[2]) / (2 * h), rel=1e-6)
+
+
+def test_peng_robinson_is_alpc_0_2_s_tank_air():
+    """Oracle: CoolProp, at the tolerances alpc 0.2 held its shifted Peng-Robinson air to (kept as
+    ``tank.gas_model = "peng-robinson"`` for the car of 0.2): density within 2 % over 0.1-35 MPa,
+    220-320 K (measured 1.4 %), the regulator's outlet temperature within 2.5 K (measured 2.2 K) on
+    the grid above; and its (du/drho)_T consistent with its pressure (central differences, 1e-6)."""
+    from alpc.physics.real_gas import gas_state, throttle_temperature
+
+    for T in (220.0, 320.0):
+        for p in np.geomspace(0.1e6, 35e6, 9):
+            rho = density_from_pressure(p, T, R, 2.0)
+            assert rho == pytest.approx(CP.PropsSI("D", "P", p, "T", T, "Air"), rel=0.02), (p, T)
+    worst = 0.0
+    for p, T, p_out in _throttle_cases():
+        rho = density_from_pressure(p, T, R, 2.0)
+        reference = CP.PropsSI("T", "P", p_out, "H", CP.PropsSI("H", "P", p, "T", T, "Air"), "Air")
+        worst = max(worst, abs(throttle_temperature(rho, T, p_out, R, CV, 2.0) - reference))
+    assert 1.0 < worst < 2.5  # the reason the city car uses the reference equation
+    rho, T, h = 300.0, 260.0, 1e-4 * 260.0
+    p, dudrho, cv = gas_state(rho, T, R, CV, 2.0)
+    dpdT = (gas_state(rho, T + h, R, CV, 2.0)[0] - gas_state(rho, T - h, R, CV, 2.0)[0]) / (2 * h)
+    assert dudrho == pytest.approx(-(T * dpdT - p) / rho ** 2, rel=1e-6)

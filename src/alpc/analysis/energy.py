@@ -24,10 +24,11 @@ LOSSES = (  # (name, upstream, downstream): what is lost between two stages of C
 
 
 def tank_exergy(mass, temperature, volume, gas_constant, cv, ambient_pressure, ambient_temperature,
-                real: bool = False) -> float:
+                real: float = 0.0) -> float:
     """Closed-system exergy [J] of the tank air against the dead state (p_a, T_a):
     m [(u - u_a) + p_a (v - v_a) - T_a (s - s_a)] at its density and temperature, with the
-    ideal-gas relations or (``real``) the real gas's departures from them
+    ideal-gas relations or (``real``, a code of alpc.physics.real_gas.GAS_MODELS; True is 1) the real
+    gas's departures from them
     (:func:`alpc.physics.real_gas.real_gas_departures`; the dead state too, so that a tank at
     ambient has no exergy in either model).
 
@@ -42,9 +43,10 @@ def tank_exergy(mass, temperature, volume, gas_constant, cv, ambient_pressure, a
     if real:
         from alpc.physics.real_gas import density_from_pressure, real_gas_departures
 
-        va = 1.0 / density_from_pressure(pa, Ta, R, True)
-        du, ds_dep = real_gas_departures(1.0 / v, T, R)
-        du_a, ds_a = real_gas_departures(1.0 / va, Ta, R)
+        model = float(real)
+        va = 1.0 / density_from_pressure(pa, Ta, R, model)
+        du, ds_dep = real_gas_departures(1.0 / v, T, R, model)
+        du_a, ds_a = real_gas_departures(1.0 / va, Ta, R, model)
         du, ds_dep = du - du_a, ds_dep - ds_a
     else:
         va = R * Ta / pa
@@ -63,8 +65,10 @@ def energy_accounts(quadratures, pset, tank_start, tank_end, speeds) -> dict:
 
     R, kappa = pset["gas.gas_constant"], pset["gas.heat_capacity_ratio"]
     cv = R / (kappa - 1.0)
+    from alpc.physics.real_gas import GAS_MODELS
+
     args = (pset["tank.volume"], R, cv, pset["ambient.pressure"], pset["ambient.temperature"],
-            pset["tank.gas_model"] == "real")
+            GAS_MODELS[pset["tank.gas_model"]])
     (m0, T0), (m1, T1), (v0, v1) = tank_start, tank_end, speeds
     m_eq = equivalent_mass(pset)
     stages = {

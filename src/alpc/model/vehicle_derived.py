@@ -13,7 +13,7 @@ from alpc.model import layout as L
 from alpc.model import vehicle_layout as V
 from alpc.model.derived import derived_quantities, initial_state, pack
 from alpc.parameters import auto
-from alpc.physics.real_gas import density_from_pressure
+from alpc.physics.real_gas import GAS_MODELS, density_from_pressure
 
 GRAVITY = 9.80665          # [m/s^2]
 SPEED_WIDTH = 0.1          # [m/s]  tanh width of rolling resistance and brakes near standstill [A]
@@ -48,7 +48,7 @@ def initial_tank_mass(pset) -> float:
     """[kg] air in the full tank at tank.initial_pressure (gauge) and ambient temperature."""
     p = pset["tank.initial_pressure"] + pset["ambient.pressure"]
     rho = density_from_pressure(p, pset["ambient.temperature"], pset["gas.gas_constant"],
-                                pset["tank.gas_model"] == "real")
+                                GAS_MODELS[pset["tank.gas_model"]])
     return rho * pset["tank.volume"]
 
 
@@ -68,7 +68,7 @@ def pack_vehicle(pset, cycle_time, cycle_speed, drive_on: bool = True, cycle_gra
     conv[L.K_B] = conv[L.K_G] = conv[L.K_T_L] = 0.0
     car = dict(
         V_t=pset["tank.volume"], hA_t=pset["tank.heat_transfer_coefficient"] * tank_wall_area(pset),
-        real_gas=1.0 if pset["tank.gas_model"] == "real" else 0.0,
+        real_gas=GAS_MODELS[pset["tank.gas_model"]],
         S_reg_max=pset["regulator.max_area"], dp_band=pset["regulator.band"],
         p_set_max=pset["regulator.max_set_pressure"], p_set_min=pset["regulator.min_set_pressure"],
         m_v=pset["vehicle.mass"], m_eq=equivalent_mass(pset), CdA=pset["vehicle.drag_area"],

@@ -227,8 +227,8 @@ SPECS: tuple[ParameterSpec, ...] = (
     _p("tank.volume", "V_t", "m^3", "L", "air tank volume", **POS, high=10.0),
     _p("tank.initial_pressure", "p_t0", "Pa", "MPa", "tank pressure at the start (full tank), gauge", **POS,
        high=1e8, pressure_reference="gauge"),
-    _p("tank.gas_model", "", "", "", "ideal gas or real gas (reference equation of state of air, Lemmon et al. 2000)", kind="choice",
-       choices=("ideal", "real")),
+    _p("tank.gas_model", "", "", "", "ideal gas, real gas (reference equation of state of air, Lemmon et al. "
+       "2000) or alpc 0.2's Peng-Robinson air", kind="choice", choices=("ideal", "real", "peng-robinson")),
     _p("tank.heat_transfer_coefficient", "h_t", "W/(m^2*K)", "W/(m^2*K)", "gas-wall heat transfer in the tank "
        "(wall at ambient temperature)", low=0.0, high=1e6),
     _p("tank.wall_area", "A_t", "m^2", "m^2", "inner wall area (auto: cylinder with length = 3 diameters)",

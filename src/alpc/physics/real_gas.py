@@ -23,15 +23,36 @@ scaled derivatives A = alpha_r, A_d = delta dA/d delta, A_t = tau dA/d tau, A_dd
 
 Valid for the gas and the supercritical fluid; the model's states (above the dew line, below 35 MPa)
 lie well inside the equation's range (59.75-2000 K, up to 2000 MPa).
+
+The gas model's code ``real`` (``model``), from ``tank.gas_model`` (GAS_MODELS): 0 the ideal gas, 1
+this equation, 2 alpc 0.2's shifted Peng-Robinson air (alpc.physics.peng_robinson), kept for the
+car of 0.2.
 """
 from numba import njit
 
 from alpc.physics.air_eos import (CRITICAL_PRESSURE, CRITICAL_TEMPERATURE, REDUCING_DENSITY,  # noqa: F401
                                   REDUCING_TEMPERATURE, residual_helmholtz)
+from alpc.physics.peng_robinson import PC, TC, VOLUME_SHIFT, peng_robinson_point
+
+GAS_MODELS = {"ideal": 0.0, "real": 1.0, "peng-robinson": 2.0}
 
 
 @njit(cache=True)
-def real_gas_state(density, temperature, gas_constant, cv_ideal):
+def _point(density, temperature, gas_constant, cv_ideal, model):
+    """(p, h, c_v, (dp/drho)_T, (dp/dT)_rho, (du/drho)_T, u - u_ig, s - s_ig) of the real gas
+    ``model`` (1 or 2) at ``density`` and ``temperature``: what every function below takes."""
+    R, T, rho = gas_constant, temperature, density
+    if model > 1.5:
+        p, du, ds, cv, dpdrho, dpdT = peng_robinson_point(rho, T, R, cv_ideal)
+        return (p, cv_ideal * T + du + p / rho, cv, dpdrho, dpdT, -(T * dpdT - p) / (rho * rho), du, ds)
+    a, ad, at, add, att, adt = residual_helmholtz(rho / REDUCING_DENSITY, REDUCING_TEMPERATURE / T)
+    RT = R * T
+    return (rho * RT * (1.0 + ad), cv_ideal * T + RT * (1.0 + at + ad), cv_ideal - R * att,
+            RT * (1.0 + 2.0 * ad + add), rho * R * (1.0 + ad - adt), RT * adt / rho, RT * at, R * (at - a))
+
+
+@njit(cache=True)
+def real_gas_state(density, temperature, gas_constant, cv_ideal, model=1.0):
     """Pressure [Pa abs], (du/drho)_T [J m^3/kg^2] and c_v [J/(kg K)] of air at ``density``
     [kg/m^3] and ``temperature`` [K]; ``cv_ideal`` [J/(kg K)] is the ideal-gas part.
 
@@ -39,21 +60,20 @@ def real_gas_state(density, temperature, gas_constant, cv_ideal):
     >>> round(p / (1.2 * 287.0 * 293.15), 3)   # nearly ideal at 1 bar
     1.0
     """
-    R, T = gas_constant, temperature
-    a, ad, at, add, att, adt = residual_helmholtz(density / REDUCING_DENSITY, REDUCING_TEMPERATURE / T)
-    return density * R * T * (1.0 + ad), R * T * adt / density, cv_ideal - R * att
+    p, h, cv, dpdrho, dpdT, dudrho, du, ds = _point(density, temperature, gas_constant, cv_ideal, model)
+    return p, dudrho, cv
 
 
 @njit(cache=True)
 def gas_state(density, temperature, gas_constant, cv_ideal, real):
     """(p [Pa abs], (du/drho)_T, c_v) for the ideal gas (``real`` = 0) or the real gas (1)."""
     if real > 0.5:
-        return real_gas_state(density, temperature, gas_constant, cv_ideal)
+        return real_gas_state(density, temperature, gas_constant, cv_ideal, real)
     return density * gas_constant * temperature, 0.0, cv_ideal
 
 
 @njit(cache=True)
-def real_gas_departures(density, temperature, gas_constant):
+def real_gas_departures(density, temperature, gas_constant, model=1.0):
     """(u - u_ig [J/kg], s - s_ig [J/(kg K)]) of air at ``density`` [kg/m^3] and ``temperature``
     [K], against the ideal gas at the same temperature and specific volume.
 
@@ -64,13 +84,12 @@ def real_gas_departures(density, temperature, gas_constant):
     >>> round(du / (717.5 * 293.15), 2)
     -0.24
     """
-    R, T = gas_constant, temperature
-    a, ad, at, add, att, adt = residual_helmholtz(density / REDUCING_DENSITY, REDUCING_TEMPERATURE / T)
-    return R * T * at, R * (at - a)
+    point = _point(density, temperature, gas_constant, 0.0, model)
+    return point[6], point[7]
 
 
 @njit(cache=True)
-def real_gas_properties(density, temperature, gas_constant, cv_ideal):
+def real_gas_properties(density, temperature, gas_constant, cv_ideal, model=1.0):
     """(p [Pa abs], h [J/kg], c_p [J/(kg K)], beta [1/K], (dp/drho)_T [Pa m^3/kg]) of air at
     ``density`` [kg/m^3] and ``temperature`` [K]: the enthalpy h = c_v0 T + (u - u_ig) + p/rho
     (zero at T = 0 of the ideal gas, the reference of every enthalpy difference alpc takes), the
@@ -81,28 +100,26 @@ def real_gas_properties(density, temperature, gas_constant, cv_ideal):
     >>> round(h / (1004.5 * 293.15), 3), round(cp / 1004.5, 3), round(beta * 293.15, 3)  # nearly ideal at 1 bar
     (0.999, 1.002, 1.003)
     """
-    R, T, rho = gas_constant, temperature, density
-    a, ad, at, add, att, adt = residual_helmholtz(rho / REDUCING_DENSITY, REDUCING_TEMPERATURE / T)
-    p = rho * R * T * (1.0 + ad)
-    dpdrho = R * T * (1.0 + 2.0 * ad + add)
-    dpdT = rho * R * (1.0 + ad - adt)
-    cv = cv_ideal - R * att
-    h = cv_ideal * T + R * T * (1.0 + at + ad)
+    T, rho = temperature, density
+    p, h, cv, dpdrho, dpdT, dudrho, du, ds = _point(rho, T, gas_constant, cv_ideal, model)
     cp = cv + T * dpdT * dpdT / (rho * rho * dpdrho)
     beta = dpdT / (rho * dpdrho)
     return p, h, cp, beta, dpdrho
 
 
 def density_from_pressure(pressure, temperature, gas_constant, real) -> float:
-    """Density [kg/m^3] at ``pressure`` [Pa abs] and ``temperature`` [K] (a bracketed root; above
-    the critical temperature, where the isotherm rises monotonically, the only one)."""
+    """Density [kg/m^3] at ``pressure`` [Pa abs] and ``temperature`` [K] of the gas model ``real``
+    (a code of GAS_MODELS; True is 1): a bracketed root, above the critical temperature, where the
+    isotherm rises monotonically, the only one."""
     from scipy.optimize import brentq
 
     ideal = pressure / (gas_constant * temperature)
     if not real:
         return ideal
-    upper = 3.3 * REDUCING_DENSITY  # about 1000 kg/m^3, denser than liquid air at its triple point
-    return brentq(lambda rho: real_gas_state(rho, temperature, gas_constant, 0.0)[0] - pressure,
+    model = float(real)
+    # about 1000 kg/m^3, denser than liquid air at its triple point; Peng-Robinson's own co-volume limit
+    upper = 3.3 * REDUCING_DENSITY if model < 1.5 else 0.999 / (0.07780 * gas_constant * TC / PC + VOLUME_SHIFT)
+    return brentq(lambda rho: real_gas_state(rho, temperature, gas_constant, 0.0, model)[0] - pressure,
                   1e-3 * ideal, upper, xtol=1e-12, rtol=1e-13)
 
 
@@ -115,16 +132,13 @@ def gas_density(pressure, temperature, gas_constant, cv_ideal, real, guess):
     ideal = pressure / (gas_constant * temperature)
     if real < 0.5:
         return ideal
-    R, T = gas_constant, temperature
-    tau = REDUCING_TEMPERATURE / T
     rho = guess if guess > 0.0 else ideal
     for _ in range(50):
-        a, ad, at, add, att, adt = residual_helmholtz(rho / REDUCING_DENSITY, tau)
-        dpdrho = R * T * (1.0 + 2.0 * ad + add)
+        p, h, cv, dpdrho, dpdT, dudrho, du, ds = _point(rho, temperature, gas_constant, cv_ideal, real)
         if dpdrho <= 0.0:  # inside the spinodal: back towards the ideal gas
             rho = 0.5 * (rho + ideal)
             continue
-        rho_new = rho - (rho * R * T * (1.0 + ad) - pressure) / dpdrho
+        rho_new = rho - (p - pressure) / dpdrho
         if rho_new <= 0.0:
             rho_new = 0.5 * rho
         if abs(rho_new - rho) <= 1e-14 * rho:
@@ -141,25 +155,23 @@ def throttle_temperature(density, temperature, pressure_out, gas_constant, cv_id
     p(rho, T) = p_out and h(rho, T) = h_in, in the unknowns (rho, T): one evaluation of the equation
     of state per step, from ``guess`` [K] (the last answer, when the caller keeps it; the inlet
     temperature if ``guess`` <= 0) and the ideal-gas density, to 1e-13 of T. Its Jacobian:
-    (dh/dT)_rho = c_v0 + R (1 + A_d - A_tt - A_dt), (dh/drho)_T = R T (A_d + A_dd + A_dt)/rho."""
+    (dh/dT)_rho = c_v + (dp/dT)_rho/rho, (dh/drho)_T = (du/drho)_T + (dp/drho)_T/rho - p/rho^2
+    (for the reference equation c_v0 + R (1 + A_d - A_tt - A_dt) and R T (A_d + A_dd + A_dt)/rho)."""
     if real < 0.5:
         return temperature
-    R, cv0, p_out = gas_constant, cv_ideal, pressure_out
-    h_in = real_gas_properties(density, temperature, R, cv0)[1]
+    R, p_out = gas_constant, pressure_out
+    h_in = _point(density, temperature, R, cv_ideal, real)[1]
     T = guess if guess > 0.3 * temperature else temperature
     rho = p_out / (R * T)
     for _ in range(60):
-        a, ad, at, add, att, adt = residual_helmholtz(rho / REDUCING_DENSITY, REDUCING_TEMPERATURE / T)
-        RT = R * T
-        p_rho = RT * (1.0 + 2.0 * ad + add)
+        p, h, cv, p_rho, p_T, dudrho, du, ds = _point(rho, T, R, cv_ideal, real)
         if p_rho <= 0.0:  # inside the spinodal: back towards the ideal gas
-            rho = 0.5 * (rho + p_out / RT)
+            rho = 0.5 * (rho + p_out / (R * T))
             continue
-        p_T = rho * R * (1.0 + ad - adt)
-        h_rho = RT * (ad + add + adt) / rho
-        h_T = cv0 + R * (1.0 + ad - att - adt)
-        f_p = rho * RT * (1.0 + ad) - p_out
-        f_h = cv0 * T + RT * (1.0 + at + ad) - h_in
+        h_rho = dudrho + p_rho / rho - p / (rho * rho)
+        h_T = cv + p_T / rho
+        f_p = p - p_out
+        f_h = h - h_in
         det = p_rho * h_T - p_T * h_rho
         d_rho = (f_p * h_T - f_h * p_T) / det
         d_T = (p_rho * f_h - h_rho * f_p) / det

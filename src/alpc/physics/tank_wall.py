@@ -81,9 +81,9 @@ def free_convection_coefficient(density, temperature, cp, beta, delta_t, diamete
 @njit(cache=True)
 def inner_coefficient(density, gas_temperature, wall_temperature, diameter, gas_constant, cv_ideal, real):
     """h_i [W/(m^2 K)] between the tank gas and its wall; the gas's c_p and beta from the real gas
-    (``real`` = 1) or the ideal gas."""
+    (``real`` a code of alpc.physics.real_gas.GAS_MODELS) or the ideal gas (0)."""
     if real > 0.5:
-        p, h, cp, beta, dpdrho = real_gas_properties(density, gas_temperature, gas_constant, cv_ideal)
+        p, h, cp, beta, dpdrho = real_gas_properties(density, gas_temperature, gas_constant, cv_ideal, real)
     else:
         cp, beta = cv_ideal + gas_constant, 1.0 / gas_temperature
     return free_convection_coefficient(density, gas_temperature, cp, beta, wall_temperature - gas_temperature,
