@@ -149,7 +149,7 @@ def test_mass_balance_for_both_gas_models(gas_model):
     r = drive(pset, short)
     removed = r.initial_state["tank_air_mass"] - r["tank_air_mass"][-1]
     assert removed == pytest.approx(r.quadratures["regulator_air_mass"], rel=1e-6)
-    expected = 62.8 if gas_model == "ideal" else 56.9
+    expected = 62.8 if gas_model == "ideal" else 56.6  # the real tank: CoolProp's 56.64 kg
     assert r.initial_state["tank_air_mass"] == pytest.approx(expected, rel=0.01)
 
 

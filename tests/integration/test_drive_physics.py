@@ -89,7 +89,9 @@ def test_tank_wall_first_law_along_a_drive(wltc1):
 
 def test_adiabatic_tank_follows_coolprops_isentrope():
     """Oracle: CoolProp's isentrope: with no wall mass and no convection the tank's gas expands
-    isentropically along the drive: T_end = T(p_end, s(30 MPa gauge, 293.15 K)), 2 K."""
+    isentropically along the drive: T_end = T(p_end, s(30 MPa gauge, 293.15 K)), 0.5 K (the real
+    gas's isentrope is within 0.1 K of CoolProp's, the rest is the drive's solver tolerance; measured
+    0.15 K)."""
     CP = pytest.importorskip("CoolProp.CoolProp")
     pset = car(**{"tank.wall_mass": "0 kg", "tank.inner_convection_factor": 0.0, "tank.outer_convection_factor": 0.0,
                   "tank.volume": "40 L", "tank.min_temperature": "50 K"})
@@ -97,7 +99,7 @@ def test_adiabatic_tank_follows_coolprops_isentrope():
     s0 = CP.PropsSI("S", "P", pset["tank.initial_pressure"] + pset["ambient.pressure"], "T", 293.15, "Air")
     expected = CP.PropsSI("T", "P", r["tank_pressure_abs"][-1], "S", s0, "Air")
     assert r["tank_pressure_abs"][-1] < 15e6
-    assert r["tank_temperature"][-1] == pytest.approx(expected, abs=2.0)
+    assert r["tank_temperature"][-1] == pytest.approx(expected, abs=0.5), r["tank_temperature"][-1] - expected
 
 
 def test_heavy_wall_and_strong_convection_keep_the_tank_isothermal():

@@ -89,21 +89,22 @@ def _blow_down(wall_capacity, inner, outer, q=0.05, p_end=10e6, real=True):
 def test_adiabatic_blow_down_with_a_massless_wall_without_convection():
     """Oracle: CoolProp's isentrope: with no wall mass and no convection the gas left in the tank
     expands isentropically (its outflow leaves at the tank state), T(p = 10 MPa, s = s(30 MPa,
-    293.15 K)); 2 K (Peng-Robinson against CoolProp)."""
+    293.15 K)); 0.3 K (the real gas against CoolProp: 0.07 K)."""
     m, T, Tw, heat, _ = _blow_down(0.0, 0.0, 0.0)
     s0 = CP.PropsSI("S", "P", 30e6 + P_ATM, "T", T_A, "Air")
-    assert T == pytest.approx(CP.PropsSI("T", "P", 10e6 + P_ATM, "S", s0, "Air"), abs=2.0)
+    assert T == pytest.approx(CP.PropsSI("T", "P", 10e6 + P_ATM, "S", s0, "Air"), abs=0.3)
     assert heat == 0.0
 
 
 def test_a_very_heavy_wall_stays_at_ambient_and_gives_the_isothermal_limit():
     """Oracle: the limits. A wall of 1e12 J/K does not move from ambient (1e-3 K); with a strong
     exchange inside (factor 1e4) the gas stays at ambient too (0.1 K) and the mass left is
-    CoolProp's density at 10 MPa and ambient temperature (2 %, Peng-Robinson's density)."""
+    CoolProp's density at 10 MPa and ambient temperature (0.1 %: the real gas's density within 0.023 %,
+    the 0.1 K of temperature 0.04 %)."""
     m, T, Tw, heat, heat_outer = _blow_down(1e12, 1e4, 1.0, q=0.01)
     assert Tw == pytest.approx(T_A, abs=1e-3)
     assert T == pytest.approx(T_A, abs=0.1)
-    assert m / VOLUME == pytest.approx(CP.PropsSI("D", "P", 10e6 + P_ATM, "T", T_A, "Air"), rel=0.02)
+    assert m / VOLUME == pytest.approx(CP.PropsSI("D", "P", 10e6 + P_ATM, "T", T_A, "Air"), rel=1e-3)
 
 
 def test_gas_and_wall_conserve_energy():
