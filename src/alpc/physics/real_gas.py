@@ -3,7 +3,7 @@ of Lemmon et al. (2000) on alpc's own ideal gas (docs/theory/vehicle.md#real-gas
 
 Why this equation: the regulator cools the air by isenthalpic throttling, and its outlet temperature
 is set by the tank air's residual enthalpy; a cubic equation (Peng-Robinson, shifted or not) misses it
-by up to 2 K at 5-20 MPa, the reference equation of air meets CoolProp within 0.1 K.
+by up to 2 K at 5-20 MPa, the reference equation of air meets CoolProp within 0.2 K.
 
 The specific Helmholtz energy is a = a_ig(T, rho) + R T alpha_r(delta, tau) with
 delta = rho/rho_r, tau = T_r/T and alpha_r from :mod:`alpc.physics.air_eos`. The ideal-gas part a_ig is
@@ -11,7 +11,7 @@ alpc's own: constant ``cv_ideal`` = c_v0 and ``gas_constant`` = R (the ``gas.*``
 R also scales the residual part, so that ``real`` = 0 (the ideal gas) and ``real`` = 1 differ by
 the residual part alone and every enthalpy alpc takes has the same reference (h = c_p0 T of the
 ideal gas at T = 0). Lemmon's own ideal part (a c_p0(T) of air rising 0.3 % from 200 to 320 K) is not
-used: with alpc's c_p0 = 1004.5 J/(kg K) the throttled temperature moves by less than 0.1 K, and
+used: with alpc's c_p0 = 1004.5 J/(kg K) the throttled temperature moves by at most 0.2 K, and
 the convertor downstream, an ideal gas of the same c_v0, stays consistent with the tank. In the
 scaled derivatives A = alpha_r, A_d = delta dA/d delta, A_t = tau dA/d tau, A_dd, A_tt, A_dt
 (alpc.physics.air_eos.residual_helmholtz):
@@ -66,7 +66,8 @@ def real_gas_state(density, temperature, gas_constant, cv_ideal, model=1.0):
 
 @njit(cache=True)
 def gas_state(density, temperature, gas_constant, cv_ideal, real):
-    """(p [Pa abs], (du/drho)_T, c_v) for the ideal gas (``real`` = 0) or the real gas (1)."""
+    """(p [Pa abs], (du/drho)_T, c_v) for the ideal gas (``real`` = 0), the reference equation (1)
+    or alpc 0.2's Peng-Robinson air (2)."""
     if real > 0.5:
         return real_gas_state(density, temperature, gas_constant, cv_ideal, real)
     return density * gas_constant * temperature, 0.0, cv_ideal
