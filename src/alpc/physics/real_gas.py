@@ -1,5 +1,6 @@
 """Real-gas air for the tank and the regulator: the residual part of the reference equation of state
-of Lemmon et al. (2000) on alpc's own ideal gas (docs/theory/vehicle.md#real-gas-the-reference-equation-of-state-of-air).
+of Lemmon et al. (2000) on alpc's own ideal gas
+(docs/theory/vehicle.md#real-gas-the-reference-equation-of-state-of-air).
 
 Why this equation: the regulator cools the air by isenthalpic throttling, and its outlet temperature
 is set by the tank air's residual enthalpy; a cubic equation (Peng-Robinson, shifted or not) misses it
