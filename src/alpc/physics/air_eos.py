@@ -37,6 +37,17 @@ L_EXP = np.array([0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 3, 3])
 
 
 @njit(cache=True)
+def _term(sums, k, monomial, delta_l):
+    """``sums`` (alpha_r and its five scaled derivatives) plus row ``k``'s term, whose
+    delta^d tau^t exp(-delta^l) is ``monomial`` and delta^l is ``delta_l`` (0 without exponential)."""
+    f = N[k] * monomial
+    d, t, l = D[k], T_EXP[k], L_EXP[k]
+    g = d - l * delta_l
+    return (sums[0] + f, sums[1] + g * f, sums[2] + t * f, sums[3] + (g * (g - 1.0) - l * l * delta_l) * f,
+            sums[4] + t * (t - 1.0) * f, sums[5] + t * g * f)
+
+
+@njit(cache=True)
 def residual_helmholtz(delta, tau):
     """The residual reduced Helmholtz energy alpha_r and its scaled derivatives at ``delta`` and
     ``tau`` (both > 0): (alpha_r, delta a_d, tau a_t, delta^2 a_dd, tau^2 a_tt, delta tau a_dt),
@@ -51,7 +62,7 @@ def residual_helmholtz(delta, tau):
     """
     # the monomials delta^d tau^t exp(-delta^l) from seven transcendental calls: every t of the
     # table but 0.33 and 1.01 is an integer plus a multiple of 0.05, so powers of x = tau^0.05
-    # and tau give them by multiplication (the direct exp(d ln delta + t ln tau) per term costs three times as much)
+    # and tau give them by multiplication (an exp(d ln delta + t ln tau) per term costs three times as much)
     log_tau = math.log(tau)
     x = math.exp(0.05 * log_tau)
     x2 = x * x
@@ -71,22 +82,26 @@ def residual_helmholtz(delta, tau):
     d5 = d4 * delta
     d6 = d3 * d3
     e1, e2, e3 = math.exp(-delta), math.exp(-d2), math.exp(-d3)
-    m = (delta, delta * math.exp(0.33 * log_tau), delta * tau * math.exp(0.01 * log_tau), d2, d3, d3 * x3, d4,
-         d4 * x4, d4 * x7, d6 * tau * x7,
-         delta * tau * x12 * e1, d3 * x16 * e1, d5 * x19 * e1, d6 * tau * x5 * e1,
-         delta * t3 * x12 * e2, d3 * t6 * e2, d6 * d5 * t3 * x5 * e2,
-         delta * t3 * x10 * e3, d3 * t6 * t6 * t3 * e3)
-    delta_l = (0.0, delta, d2, d3)  # delta^l by l; 0 where there is no exponential
-    a = ad = at = add = att = adt = 0.0
-    for k in range(19):
-        l = L_EXP[k]
-        d, t, dl = D[k], T_EXP[k], delta_l[l]
-        f = N[k] * m[k]
-        g = d - l * dl
-        a += f
-        ad += g * f
-        add += (g * (g - 1.0) - l * l * dl) * f
-        at += t * f
-        att += t * (t - 1.0) * f
-        adt += t * g * f
-    return a, ad, at, add, att, adt
+    # one call per term with its row of the table: unrolled, so that the compiler folds each row's
+    # exponents into constants (a loop over the rows costs twice the whole evaluation)
+    s = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    s = _term(s, 0, delta, 0.0)
+    s = _term(s, 1, delta * math.exp(0.33 * log_tau), 0.0)
+    s = _term(s, 2, delta * tau * math.exp(0.01 * log_tau), 0.0)
+    s = _term(s, 3, d2, 0.0)
+    s = _term(s, 4, d3, 0.0)
+    s = _term(s, 5, d3 * x3, 0.0)
+    s = _term(s, 6, d4, 0.0)
+    s = _term(s, 7, d4 * x4, 0.0)
+    s = _term(s, 8, d4 * x7, 0.0)
+    s = _term(s, 9, d6 * tau * x7, 0.0)
+    s = _term(s, 10, delta * tau * x12 * e1, delta)
+    s = _term(s, 11, d3 * x16 * e1, delta)
+    s = _term(s, 12, d5 * x19 * e1, delta)
+    s = _term(s, 13, d6 * tau * x5 * e1, delta)
+    s = _term(s, 14, delta * t3 * x12 * e2, d2)
+    s = _term(s, 15, d3 * t6 * e2, d2)
+    s = _term(s, 16, d6 * d5 * t3 * x5 * e2, d2)
+    s = _term(s, 17, delta * t3 * x10 * e3, d3)
+    s = _term(s, 18, d3 * t6 * t6 * t3 * e3, d3)
+    return s
