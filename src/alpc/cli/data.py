@@ -98,6 +98,8 @@ def _cmd_validate(args) -> int:
               f"{row['mean_error']:11.4g}")
     for note in comparison.notes:
         print(f"  note: {note}")
+    for warning in comparison.warnings:
+        print(f"  WARNING: {warning}")
     print(f"  wrote {args.out}/report.md, report.html, metrics.json, aligned.csv"
           + ("" if args.no_plot else ", figure_*.png"))
     return 0

@@ -15,6 +15,9 @@ from scipy.signal import find_peaks
 
 from alpc.errors import DataError
 
+CYCLE_FRACTION = 0.25  # the offset search spans at most +- this fraction of the measured cycle
+AGREEMENT_FRACTION = 0.05  # cross-correlation and reversals disagree beyond this fraction of the cycle
+
 
 @dataclass(frozen=True)
 class Alignment:
@@ -76,26 +79,86 @@ def detect_stroke_events(t, y, turning_points: bool = False, min_separation: flo
     return t[idx]
 
 
+def cycle_period(events) -> float | None:
+    """The cycle period [s] of a record from its stroke events (two a cycle: the dips after
+    each valve reversal, or the piston's two turning points): twice their median spacing, or
+    None with fewer than two events."""
+    events = np.sort(np.asarray(events, dtype=float))
+    return 2.0 * float(np.median(np.diff(events))) if events.size >= 2 else None
+
+
+def search_half_width(max_offset: float, cycle: float | None) -> tuple[float, str]:
+    """Half-width [s] of the offset search around the record's start, and why: ``max_offset``,
+    but at most CYCLE_FRACTION of the measured cycle. A stroke event repeats every half cycle, so
+    a wider search could pair each measured stroke with the simulated one before or after it,
+    which any period mismatch makes look better than the true pairing."""
+    if cycle is None or max_offset <= CYCLE_FRACTION * cycle:
+        return max_offset, f"--max-offset {max_offset:g} s"
+    return CYCLE_FRACTION * cycle, (f"{CYCLE_FRACTION:g} of the measured {cycle:.3g} s cycle, "
+                                    f"inside --max-offset {max_offset:g} s")
+
+
+def _line(me, se):
+    """Least-squares line me = a + b*se through paired event times: (a, b, RMS of the residuals)."""
+    if me.size == 1:
+        return float(me[0] - se[0]), 1.0, 0.0
+    b, a = np.polyfit(se, me, 1)
+    return float(a), float(b), float(np.sqrt(np.mean((me - (a + b * se)) ** 2)))
+
+
 def estimate_offset_events(measured_events, simulated_events, centre: float, max_offset: float) -> Alignment:
-    """Offset [s] that best pairs measured and simulated stroke events: among the candidate
-    differences within centre +- max_offset, the median of the matched differences that
-    matches most events with the smallest spread."""
-    me, se = np.asarray(measured_events), np.asarray(simulated_events)
+    """Offset [s] at the simulated start from paired stroke events, searched in centre +- max_offset.
+
+    Each candidate pairs the first measured event with a simulated one (an offset in range);
+    every measured event is then matched to the nearest simulated event (within a quarter of
+    the simulated event spacing) and the line measured = a + b * simulated is fitted to the
+    matched pairs, twice. The offset is its intercept a, the offset of the supply valve's
+    opening (t_sim = 0); b is the ratio of the measured to the simulated period, 1 for a model
+    that keeps time. The candidate with the most matches, then the smallest scatter about its
+    line, wins; one whose intercept leaves the range is dropped."""
+    me, se = np.sort(np.asarray(measured_events, dtype=float)), np.sort(np.asarray(simulated_events, dtype=float))
     if me.size < 2 or se.size < 2:
         raise DataError(f"reversal alignment found {me.size} measured and {se.size} simulated stroke events; "
                         f"need at least 2 of each (use --align xcorr)")
+    tolerance = 0.25 * float(np.median(np.diff(se)))
     best = None
-    for candidate in (me[:, None] - se[None, :]).ravel():
-        if abs(candidate - centre) > max_offset:
+    for first in me[0] - se:
+        if abs(first - centre) > max_offset:
             continue
-        gaps = me[:, None] - (se[None, :] + candidate)
-        nearest = np.abs(gaps).min(axis=1)
-        tolerance = 0.25 * float(np.median(np.diff(se)))
-        matched = nearest < tolerance
-        diffs = gaps[np.arange(me.size), np.abs(gaps).argmin(axis=1)][matched] + candidate
-        key = (-int(matched.sum()), float(np.median(np.abs(diffs - np.median(diffs)))))
-        if best is None or key < best[0]:
-            best = (key, float(np.median(diffs)), int(matched.sum()))
+        a, b = float(first), 1.0
+        for _ in range(2):
+            mapped = a + b * se
+            nearest = np.abs(me[:, None] - mapped[None, :]).argmin(axis=1)
+            matched = np.abs(me - mapped[nearest]) < tolerance
+            pairs_m, pairs_s = me[matched], se[nearest[matched]]
+            if pairs_m.size == 0 or np.unique(nearest[matched]).size < pairs_m.size:
+                break
+            a, b, scatter = _line(pairs_m, pairs_s)
+        else:
+            if abs(a - centre) > max_offset or not 0.5 < b < 2.0:
+                continue
+            key = (-int(pairs_m.size), scatter)
+            if best is None or key < best[0]:
+                best = (key, a, b, int(pairs_m.size), scatter)
     if best is None:
-        raise DataError(f"no stroke events pair within +-{max_offset:g} s; widen --max-offset or use --align xcorr")
-    return Alignment(best[1], "stroke reversals", None, f"{best[2]} of {me.size} measured events matched")
+        raise DataError(f"no stroke events pair within {centre:g} +- {max_offset:g} s; widen --max-offset or "
+                        f"use --align xcorr")
+    _, a, b, count, scatter = best
+    return Alignment(a, "stroke reversals", None,
+                     f"{count} of {me.size} measured events matched; measured/simulated period ratio {b:.4f}; "
+                     f"scatter about the line {scatter * 1e3:.3g} ms")
+
+
+def disagreement(xcorr: Alignment, reversals: Alignment, cycle: float | None) -> str | None:
+    """A warning with both offsets when cross-correlation and stroke reversals differ by more
+    than AGREEMENT_FRACTION of the measured cycle (None when they agree or no cycle is known)."""
+    if cycle is None:
+        return None
+    gap = abs(xcorr.offset - reversals.offset)
+    if gap <= AGREEMENT_FRACTION * cycle:
+        return None
+    return (f"the time offset is uncertain: cross-correlation gives {xcorr.offset:.4f} s and stroke reversals "
+            f"{reversals.offset:.4f} s, {gap:.3g} s apart ({gap / cycle:.1%} of the measured {cycle:.3g} s cycle, "
+            f"more than {AGREEMENT_FRACTION:.0%}; {reversals.detail}). A model whose period differs from the "
+            f"record's has no single offset that fits every stroke: the reversals give the offset at the supply "
+            f"valve's opening, cross-correlation the best overall overlay. Calibrate first, or fix it with --offset")

@@ -93,6 +93,7 @@ class SimulatedSensors:
         self.result, self.sensor = result, sensor
         self.t = result.t
         self._lagged: dict[str, np.ndarray] = {}
+        self._integrals: dict[str, np.ndarray] = {}
         speed = result.signals["motor_speed"]
         self._angle = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(self.t))])
         self._phase = np.random.default_rng(sensor.seed).random()
@@ -107,15 +108,34 @@ class SimulatedSensors:
             self._lagged[name] = values
         return self._lagged[name]
 
-    def at(self, times, names, smooth: bool = False, gate: float | None = None, rng=None) -> dict[str, np.ndarray]:
+    def _integral(self, name):
+        if name not in self._integrals:
+            values = self._grid(name)
+            self._integrals[name] = np.concatenate([[0.0], np.cumsum(0.5 * (values[1:] + values[:-1])
+                                                                     * np.diff(self.t))])
+        return self._integrals[name]
+
+    def at(self, times, names, smooth: bool = False, gate: float | None = None, rng=None,
+           aperture: float = 0.0) -> dict[str, np.ndarray]:
         """Sensor readings [SI] of ``names`` at simulated ``times``. ``smooth`` leaves out the
         random parts (quantisation, noise) and keeps the gate average and lag: what a
-        least-squares fit should match. ``gate`` [s] is used when the sensor model has none."""
+        least-squares fit should match. ``gate`` [s] is used when the sensor model has none.
+
+        ``aperture`` [s] (> 0 only with ``smooth``): each reading other than an encoder's is the
+        mean over that window centred on its time, the expected value of a sample taken at an
+        unknown instant within it. A fast event (a flow that stops within 1 ms at a stroke end)
+        then moves a reading continuously as the event moves across a sample time, where an
+        instantaneous reading would jump; the encoder's gate average is continuous already.
+        Before the simulated start the window sees the t = 0 values."""
         times = np.asarray(times, dtype=float)
+        if aperture and not smooth:
+            raise ValueError("an aperture is for smooth readings only")
         out = {}
         for name in names:
             if name == "motor_speed" and self.sensor.encoder_pulses:
                 out[name] = self._encoder(times, self.sensor.encoder_gate or gate, smooth)
+            elif aperture > 0.0:
+                out[name] = self._window_mean(name, times, aperture)
             else:
                 out[name] = np.interp(times, self.t, self._grid(name))
             std = self.sensor.noise.get(name, 0.0)
@@ -123,6 +143,19 @@ class SimulatedSensors:
                 rng = rng if rng is not None else np.random.default_rng(self.sensor.seed)
                 out[name] = out[name] + rng.normal(0.0, std, times.size)
         return out
+
+    def _window_mean(self, name, times, width):
+        """Mean of the reading of ``name`` over [t - width/2, t + width/2] for each t: the
+        trapezoid integral of the output grid, held constant outside the simulated span."""
+        values, integral = self._grid(name), self._integral(name)
+        t0, t1 = self.t[0], self.t[-1]
+        a, b = times - 0.5 * width, times + 0.5 * width
+
+        def area(x):  # integral from t0 to x, extended by the end values outside [t0, t1]
+            inside = np.interp(np.clip(x, t0, t1), self.t, integral)
+            return inside + np.minimum(x - t0, 0.0) * values[0] + np.maximum(x - t1, 0.0) * values[-1]
+
+        return (area(b) - area(a)) / width
 
     def _encoder(self, times, gate, smooth):
         if gate is None or gate <= 0:

@@ -18,7 +18,8 @@ import numpy as np
 from alpc.analysis import metrics
 from alpc import simulation as _simulation
 from alpc.errors import DataError
-from alpc.measured.alignment import Alignment, detect_stroke_events, estimate_offset_events, estimate_offset_xcorr
+from alpc.measured.alignment import (Alignment, cycle_period, detect_stroke_events, disagreement,
+                                    estimate_offset_events, estimate_offset_xcorr, search_half_width)
 from alpc.measured.fit import fit_metrics
 from alpc.measured.sensors import SensorModel, SimulatedSensors, unit_of
 from alpc.results import display_unit
@@ -58,6 +59,8 @@ class Comparison:
     signals: dict[str, SignalComparison]
     event_signal: str | None
     notes: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    alignment_check: dict = field(default_factory=dict)
 
     def metrics_table(self) -> list[dict[str, Any]]:
         rows = []
@@ -92,25 +95,20 @@ def compare(measurement, result, sensor: SensorModel | None = None, align: str =
     def model_at(times):
         return sensors.at(times, names, smooth=True, gate=gate)
 
-    event_signal = next((n for n in ("piston_position", "motor_flow", "motor_speed", "delivery_pressure",
-                                     "output_torque") if n in names), None)
+    event_signal = next((n for n in EVENT_SIGNALS if n in names), None)
     centre = float(t_meas[0])
+    if align not in ("xcorr", "reversals", "none"):
+        raise DataError(f"alignment {align!r} must be xcorr, reversals or none")
+    warnings, check = [], {}
     if offset is not None:
         alignment = Alignment(float(offset), "given")
     elif align == "none":
         alignment = Alignment(centre, "none (record starts at the simulated start)")
-    elif align == "xcorr":
-        alignment = estimate_offset_xcorr(t_meas, measured, model_at, centre, max_offset)
-    elif align == "reversals":
-        if event_signal is None:
-            raise DataError("reversal alignment needs a flow, speed, pressure, torque or position signal")
-        turning = event_signal == "piston_position"
-        sim_times = result.t[result.t <= t_meas[-1] - centre + max_offset]
-        me = detect_stroke_events(t_meas, measured[event_signal], turning)
-        se = detect_stroke_events(sim_times, model_at(sim_times)[event_signal], turning)
-        alignment = estimate_offset_events(me, se, centre, max_offset)
     else:
-        raise DataError(f"alignment {align!r} must be xcorr, reversals or none")
+        if align == "reversals" and event_signal is None:
+            raise DataError("reversal alignment needs a flow, speed, pressure, torque or position signal")
+        alignment, warnings, check = align_record(measurement, result, sensors, names, event_signal, max_offset,
+                                                  prefer=align)
     simulated = sensors.at(t_meas - alignment.offset, names, smooth=False, gate=gate, rng=rng)
 
     notes = []
@@ -129,7 +127,57 @@ def compare(measurement, result, sensor: SensorModel | None = None, align: str =
     if events and (comparisons[names[0]].measured_cycles is None or comparisons[names[0]].simulated_cycles is None):
         notes.append(f"per-cycle statistics need >= 5 stroke events in {event_signal} (found "
                      f"{len(events['measured'])} measured, {len(events['simulated'])} simulated): record longer")
-    return Comparison(measurement, result, sensor, alignment, t_meas, comparisons, event_signal, notes)
+    return Comparison(measurement, result, sensor, alignment, t_meas, comparisons, event_signal, notes, warnings,
+                      check)
+
+
+EVENT_SIGNALS = ("piston_position", "motor_flow", "motor_speed", "delivery_pressure", "output_torque")
+
+
+def align_record(measurement, result, sensors, names, event_signal, max_offset: float, prefer: str = "xcorr"):
+    """The time offset of ``measurement`` against ``result`` by cross-correlation and by stroke
+    reversals, both searched among physical lags only: within the record's start +- max_offset,
+    and at most a quarter of the measured cycle (:func:`~alpc.measured.alignment.search_half_width`).
+
+    Returns (the ``prefer`` method's alignment, warnings, a record of both numbers). The two are
+    cross-checked: when they differ by more than 5 % of the measured cycle, a warning gives both.
+    With ``prefer='reversals'`` a failed event pairing is an error; otherwise it is a note in the
+    record and the cross-correlation stands alone."""
+    t_meas, gate = measurement.time, measurement.sampling_step
+    centre = float(t_meas[0])
+    measured = {n: measurement.signals[n] for n in names}
+    turning = event_signal == "piston_position"
+    measured_events = detect_stroke_events(t_meas, measured[event_signal], turning) if event_signal else np.array([])
+    cycle = cycle_period(measured_events)
+    half, why = search_half_width(max_offset, cycle)
+
+    def model_at(times):
+        return sensors.at(times, names, smooth=True, gate=gate, aperture=gate)
+
+    xcorr = estimate_offset_xcorr(t_meas, measured, model_at, centre, half)
+    reversals, failure = None, None
+    if event_signal is not None:
+        sim_times = result.t[result.t <= t_meas[-1] - centre + half]
+        simulated_events = detect_stroke_events(sim_times, model_at(sim_times)[event_signal], turning)
+        try:
+            reversals = estimate_offset_events(measured_events, simulated_events, centre, half)
+        except DataError as exc:
+            if prefer == "reversals":
+                raise
+            failure = str(exc)
+    chosen = reversals if prefer == "reversals" else xcorr
+    chosen = Alignment(chosen.offset, chosen.method, chosen.score,
+                       "; ".join(filter(None, [chosen.detail, f"searched {centre:g} +- {half:.3g} s ({why})"])))
+    warnings = []
+    if reversals is not None:
+        message = disagreement(xcorr, reversals, cycle)
+        if message:
+            warnings.append(message)
+    check = {"xcorr_s": xcorr.offset, "reversals_s": None if reversals is None else reversals.offset,
+             "reversals_detail": failure if reversals is None else reversals.detail,
+             "measured_cycle_s": cycle, "search_centre_s": centre, "search_half_width_s": half,
+             "search_limit": why, "agree": not warnings}
+    return chosen, warnings, check
 
 
 def validate(measurement, parameters, sensor: SensorModel | None = None, align: str = "xcorr",

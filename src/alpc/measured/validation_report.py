@@ -59,8 +59,10 @@ def comparison_blocks(comparison: Comparison, figures: bool = True, heading: str
                     f"{r.scenario.duration:g} s at {r.scenario.output_step * 1e3:.3g} ms output step."),
               ("p", f"Sensor model: {comparison.sensor.describe()}."),
               ("p", f"Alignment: time offset (measured - simulated) {comparison.alignment.offset:.4f} s by "
-                    f"{comparison.alignment.method}{'; ' + comparison.alignment.detail if comparison.alignment.detail else ''}."),
-              ("h2", "Fit metrics (simulated - measured)"),
+                    f"{comparison.alignment.method}{'; ' + comparison.alignment.detail if comparison.alignment.detail else ''}.")]
+    blocks += [("warn", w) for w in comparison.warnings]
+    blocks += alignment_blocks(comparison.alignment_check)
+    blocks += [("h2", "Fit metrics (simulated - measured)"),
               ("table", ["signal", "unit", "RMSE", "NRMSE (of range)", "R²", "mean error", "measured mean",
                          "simulated mean"],
                [[row["signal"], row["unit"], row["rmse"], row["nrmse"], row["r2"], row["mean_error"],
@@ -75,6 +77,22 @@ def comparison_blocks(comparison: Comparison, figures: bool = True, heading: str
                                      (f" (cf. the paper's {FIGURE_OF[name]})" if name in FIGURE_OF else ""))
             blocks.append(("img", f"figure_{name}.png", f"{name}: measured vs simulated", figure_png(fig)))
     return blocks
+
+
+def alignment_blocks(check: Mapping) -> list:
+    """The cross-check of the two alignment methods as a table (nothing when the offset was given)."""
+    if not check:
+        return []
+    reversals = check["reversals_s"]
+    rows = [["cross-correlation", check["xcorr_s"], "best overlay of every signal"],
+            ["stroke reversals", "-" if reversals is None else reversals, check["reversals_detail"] or ""]]
+    cycle = check["measured_cycle_s"]
+    return [("h2", "Time offset: the two methods"),
+            ("p", f"Searched {check['search_centre_s']:g} +- {check['search_half_width_s']:.3g} s "
+                  f"({check['search_limit']}); measured cycle "
+                  f"{'unknown' if cycle is None else f'{cycle:.4g} s'}; the methods "
+                  f"{'agree' if check['agree'] else 'DISAGREE'} (limit: 5 % of the cycle)."),
+            ("table", ["method", "time offset [s]", "detail"], rows)]
 
 
 def cycle_blocks(comparison: Comparison) -> list:
@@ -108,8 +126,9 @@ def comparison_record(comparison: Comparison) -> dict:
            "parameter_set": comparison.result.parameters.label, "alpc_version": comparison.result.version,
            "sensor_model": comparison.sensor.describe(),
            "alignment": {"time_offset_s": comparison.alignment.offset, "method": comparison.alignment.method,
-                         "score": comparison.alignment.score, "detail": comparison.alignment.detail},
-           "signals": {}, "notes": comparison.notes}
+                         "score": comparison.alignment.score, "detail": comparison.alignment.detail,
+                         "cross_check": comparison.alignment_check},
+           "signals": {}, "notes": comparison.notes, "warnings": comparison.warnings}
     for name, c in comparison.signals.items():
         entry = {"unit": c.unit, **c.metrics}
         for side, stats in (("measured", c.measured_cycles), ("simulated", c.simulated_cycles)):
