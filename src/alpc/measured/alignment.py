@@ -99,11 +99,22 @@ def search_half_width(max_offset: float, cycle: float | None) -> tuple[float, st
 
 
 def _line(me, se):
-    """Least-squares line me = a + b*se through paired event times: (a, b, RMS of the residuals)."""
-    if me.size == 1:
-        return float(me[0] - se[0]), 1.0, 0.0
+    """The line me = a + b*se through paired event times: (a, b, RMS scatter about it).
+
+    The slope is kept at 1 (a = the median difference, the robust estimate of a model that
+    keeps time) unless the least-squares slope differs from 1 by more than two of its standard
+    errors: only a real period mismatch earns the extrapolation to se = 0, which a free slope
+    costs in precision."""
+    if me.size < 3:
+        a = float(np.median(me - se))
+        return a, 1.0, float(np.sqrt(np.mean((me - se - a) ** 2)))
     b, a = np.polyfit(se, me, 1)
-    return float(a), float(b), float(np.sqrt(np.mean((me - (a + b * se)) ** 2)))
+    scatter = float(np.sqrt(np.sum((me - (a + b * se)) ** 2) / (me.size - 2)))
+    spread = float(np.sqrt(np.sum((se - se.mean()) ** 2)))
+    if abs(b - 1.0) <= 2.0 * scatter / spread:
+        a = float(np.median(me - se))
+        return a, 1.0, float(np.sqrt(np.mean((me - se - a) ** 2)))
+    return float(a), float(b), scatter
 
 
 def estimate_offset_events(measured_events, simulated_events, centre: float, max_offset: float) -> Alignment:
@@ -114,8 +125,9 @@ def estimate_offset_events(measured_events, simulated_events, centre: float, max
     the simulated event spacing) and the line measured = a + b * simulated is fitted to the
     matched pairs, twice. The offset is its intercept a, the offset of the supply valve's
     opening (t_sim = 0); b is the ratio of the measured to the simulated period, 1 for a model
-    that keeps time. The candidate with the most matches, then the smallest scatter about its
-    line, wins; one whose intercept leaves the range is dropped."""
+    that keeps time, and kept at 1 unless the events say otherwise (:func:`_line`). The
+    candidate with the most matches, then the smallest scatter about its line, wins; one whose
+    intercept leaves the range is dropped."""
     me, se = np.sort(np.asarray(measured_events, dtype=float)), np.sort(np.asarray(simulated_events, dtype=float))
     if me.size < 2 or se.size < 2:
         raise DataError(f"reversal alignment found {me.size} measured and {se.size} simulated stroke events; "
