@@ -13,7 +13,8 @@ from alpc.errors import DataError
 from alpc.measured.records import Measurement
 from alpc.results import Result
 from alpc.simulation import Scenario, simulate
-from alpc.measured.alignment import detect_stroke_events, estimate_offset_events, estimate_offset_xcorr
+from alpc.measured.alignment import (AGREEMENT_FRACTION, CYCLE_FRACTION, Alignment, detect_stroke_events,
+                                    disagreement, estimate_offset_events, estimate_offset_xcorr, search_half_width)
 from alpc.measured.fit import fit_metrics
 from alpc.measured.sensors import SensorModel, SimulatedSensors, first_order_lag
 from alpc.measured.validation import compare
@@ -154,6 +155,68 @@ def test_stroke_reversals_recover_a_known_offset(experiment):
     assert found.offset == pytest.approx(0.43, abs=0.01)
     comparison = compare(record, experiment, align="reversals", max_offset=1.0)
     assert comparison.alignment.offset == pytest.approx(0.43, abs=0.01)
+
+
+@pytest.mark.parametrize("offset", [0.05, 0.25, 0.6, -0.3])
+def test_both_alignments_recover_known_offsets_and_agree(experiment, offset):
+    """Oracle: the record is the simulation itself read on a clock shifted by ``offset`` (flow
+    noise, encoder counting). Tolerance: 2 ms for cross-correlation (a fifth of the sampling
+    step), 30 ms for the reversals (the noise moves each dip's minimum along its flat bottom by
+    up to 50 ms, measured; the median of 6-7 events halves that); the two agree, so the
+    cross-check gives no warning; the search spans a quarter of the measured cycle."""
+    sensor = SensorModel(encoder_pulses=60, encoder_gate=0.01, noise={"motor_flow": 2.5e-6})
+    record = _record(experiment, offset, sensor=sensor)
+    for align, tolerance in (("xcorr", 0.002), ("reversals", 0.03)):
+        comparison = compare(record, experiment, sensor, align=align, max_offset=2.0)
+        assert comparison.alignment.offset == pytest.approx(offset, abs=tolerance), align
+        assert comparison.warnings == [] and comparison.alignment_check["agree"]
+    check = comparison.alignment_check
+    assert check["search_half_width_s"] == pytest.approx(CYCLE_FRACTION * check["measured_cycle_s"])
+
+
+def test_search_spans_physical_lags_only():
+    """Oracle: the rule of search_half_width: --max-offset, but at most a quarter of the cycle
+    (a stroke event repeats every half cycle, so a wider search could pair a stroke with its
+    neighbour); without a known cycle, --max-offset."""
+    assert search_half_width(2.0, 5.6) == (pytest.approx(1.4), pytest.approx("0.25 of the measured 5.6 s cycle, "
+                                                                             "inside --max-offset 2 s"))
+    assert search_half_width(0.5, 5.6) == (0.5, "--max-offset 0.5 s")
+    assert search_half_width(0.5, None) == (0.5, "--max-offset 0.5 s")
+
+
+def _events(offset, ratio, count=7, spacing=2.7, first=2.6, jitter=0.004, seed=2):
+    """Stroke events of a model (every ``spacing`` s from ``first``) and of a record whose clock runs
+    ``offset`` ahead and whose period is ``ratio`` times the model's, with detector jitter."""
+    simulated = first + spacing * np.arange(count)
+    measured = offset + ratio * simulated + np.random.default_rng(seed).normal(0.0, jitter, count)
+    return measured, simulated
+
+
+@pytest.mark.parametrize("ratio", [1.0, 1.05, 0.96])
+def test_reversals_give_the_offset_at_the_supply_opening_despite_a_period_mismatch(ratio):
+    """Oracle: events made with offset 0.25 s and a measured/simulated period ratio put in by
+    construction; the line through the pairs has that intercept and slope. Tolerance: 15 ms
+    (4 ms detector jitter, extrapolated from events 2.6-18.8 s back to t_sim = 0). The
+    neighbouring pairings (one stroke, 2.7 s, off) fall outside +-2 s and are never chosen,
+    which the old median of the best-matching differences did for the shipped record (-1.946 s)."""
+    measured, simulated = _events(0.25, ratio)
+    found = estimate_offset_events(measured, simulated, centre=0.0, max_offset=2.0)
+    assert found.offset == pytest.approx(0.25, abs=0.015)
+    assert f"period ratio {ratio:.2f}" in found.detail or (ratio == 1.0 and "period ratio 1.0000" in found.detail)
+    assert "7 of 7 measured events matched" in found.detail
+
+
+def test_the_cross_check_warns_with_both_numbers_beyond_a_cycle_fraction():
+    """Oracle: the rule of disagreement: offsets more than 5 % of the cycle apart give one
+    warning line with both numbers and the cycle; closer ones give none."""
+    cycle = 5.6
+    far = disagreement(Alignment(0.5872, "cross-correlation"), Alignment(0.2179, "stroke reversals", detail="x"),
+                       cycle)
+    assert far is not None and "\n" not in far
+    assert "0.5872 s" in far and "0.2179 s" in far and "5.6 s cycle" in far and "--offset" in far
+    near = 0.2179 + 0.99 * AGREEMENT_FRACTION * cycle
+    assert disagreement(Alignment(near, "cross-correlation"), Alignment(0.2179, "stroke reversals"), cycle) is None
+    assert disagreement(Alignment(3.0, "cross-correlation"), Alignment(0.2, "stroke reversals"), None) is None
 
 
 def test_compare_with_itself_is_perfect(experiment):

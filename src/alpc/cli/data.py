@@ -106,7 +106,7 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_calibrate(args) -> int:
-    from alpc.measured.calibration import calibrate, resolve_free_parameters
+    from alpc.measured.calibration import calibrate, fit_check_text, resolve_free_parameters
     from alpc.measured.calibration_report import write_calibration
     from alpc.io.outputs import staged_output
 
@@ -124,21 +124,36 @@ def _cmd_calibrate(args) -> int:
     smoothing = time_value(args.smoothing, "--smoothing")
     if not args.max_evaluations >= 1 or not args.stages >= 1:
         raise DataError("--max-evaluations and --stages must be >= 1")
+    if args.starts is not None and not args.starts >= 0:
+        raise DataError(f"--starts = {args.starts} must be >= 0 (from --starts)")
+    fitted = names or list(measurement.signals)
+    for name in sensor.noise:
+        if name not in fitted:
+            raise DataError(f"--noise {name} must name a fitted signal ({', '.join(fitted)}) (from --noise)")
     with staged_output(args.out, force=args.force) as stage:  # refuses a used folder before any run
         print(f"alpc calibrate: {measurement.describe()}")
         print("  free: " + "; ".join(f"{f.name} from {f.show(f.start)} in [{f.show(f.low, 4)}, {f.show(f.high, 4)}]"
                                      for f in free))
         cal = calibrate(measurement, pset, free, sensor, names=names, weights=weights, normalise=args.normalise,
                         offset=offset, max_offset=max_offset, max_evaluations=args.max_evaluations,
-                        smoothing=smoothing, stages=args.stages)
+                        smoothing=smoothing, stages=args.stages, starts=args.starts, seed=args.seed,
+                        noise=sensor.noise)
         write_calibration(cal, stage, figures=not args.no_plot)
     st = cal.statistics
-    print(f"  {st['message']} ({st['simulations']} simulations); cost {st['cost_start']:.4g} -> {st['cost_final']:.4g}")
+    stages = ", ".join(f"{k} {v}" for k, v in st["simulations_by_stage"].items())
+    print(f"  {st['message']} ({st['simulations']} simulations: {stages}); cost {st['cost_start']:.4g} -> "
+          f"{st['cost_final']:.4g}")
+    level = f"{cal.confidence_level:.0%}"
     for f in cal.free:
         est, se = cal.estimates[f.name], cal.standard_errors[f.name]
-        print(f"  {f.name} = {f.show(est)} +- {f.show(se, 3)} (start {f.show(f.start)})")
+        low, high = cal.confidence_intervals[f.name]
+        print(f"  {f.name} = {f.show(est)} +- {f.show(se, 3)}, {level} interval {f.show(low)} .. {f.show(high)} "
+              f"(start {f.show(f.start)})")
     if cal.offset_fitted:
-        print(f"  time offset = {cal.offset:.5f} +- {cal.standard_errors['time_offset']:.2g} s")
+        low, high = cal.confidence_intervals["time_offset"]
+        print(f"  time offset = {cal.offset:.5f} +- {cal.standard_errors['time_offset']:.2g} s, {level} interval "
+              f"{low:.5f} .. {high:.5f} s")
+    print(f"  fit check: {fit_check_text(st['fit_check'])}")
     for name in cal.signals:
         b, a = cal.before.signals[name].metrics, cal.after.signals[name].metrics
         print(f"  {name}: NRMSE {b['nrmse']:.4f} -> {a['nrmse']:.4f}, R2 {b['r2']:.4f} -> {a['r2']:.4f}")
@@ -163,8 +178,11 @@ def _common(p, out_default):
     p.add_argument("--flow-lag", help="first-order time constant of the flow sensor, e.g. 50ms")
     p.add_argument("--pressure-lag", help="first-order time constant of the pressure/torque sensors, e.g. 5ms")
     p.add_argument("--noise", action="append", metavar="SIGNAL=STD",
-                   help="add sensor noise to the simulated signal (validate only), e.g. flow=0.2L/min")
-    p.add_argument("--seed", type=int, default=0, help="seed of the noise and encoder phase (default 0)")
+                   help="sensor noise (standard deviation), e.g. flow=0.2L/min: validate adds it to the simulated "
+                        "signal; calibrate takes it as the measured signal's known noise level (the weights and the "
+                        "fit check; default: estimated from the residual)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the noise, the encoder phase and calibrate's global stage (default 0)")
     p.add_argument("--out", default=out_default, help=f"output folder (default {out_default}); a used one needs --force")
     add_force_option(p)
     p.add_argument("--no-plot", action="store_true", help="skip the figures")
@@ -182,10 +200,15 @@ def register(subparsers) -> None:
                           "allowed range)")
     cal.add_argument("--start", action="append", metavar="NAME=VALUE", help="start value with units (default: the set's)")
     cal.add_argument("--weights", action="append", metavar="SIGNAL=W", help="relative weight of a signal (default 1)")
-    cal.add_argument("--normalise", choices=("std", "range"), default="std",
-                     help="scale of each signal's residuals: its measured std (default) or range")
+    cal.add_argument("--normalise", choices=("noise", "std", "range"), default="noise",
+                     help="scale of each signal's residuals: its noise level (default; given by --noise or "
+                          "estimated from the residual), or its measured std or range")
     cal.add_argument("--smoothing", default="20ms", help="Gaussian smoothing of both signals in the fit (20ms; 0 off)")
-    cal.add_argument("--max-evaluations", type=int, default=100, help="maximum fit iterations per stage (default 100)")
+    cal.add_argument("--max-evaluations", type=int, default=100,
+                     help="maximum function evaluations of each least-squares run (default 100)")
     cal.add_argument("--stages", type=int, default=2,
                      help="fit the first quarter of the record, then all of it (2, default); 1: all at once")
+    cal.add_argument("--starts", type=int, default=None,
+                     help="points of the global stage, a Sobol' sequence over the bounds (default 8 per free "
+                          "parameter, rounded up to a power of 2; 0: the start values only)")
     cal.set_defaults(func=_cmd_calibrate)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from alpc.version import __version__
 from alpc.measured import validation_report
-from alpc.measured.calibration import OFFSET
+from alpc.measured.calibration import INTERVAL_METHOD, OFFSET, fit_check_text
 from alpc.io.report import figure_png, write_report
 
 
@@ -17,10 +17,12 @@ def calibration_blocks(cal, figures: bool = True) -> list:
     blocks = [("h1", calibration_title(cal)),
               ("p", f"Data: {m.describe()}; sha256 {m.sha256}."),
               ("p", f"Fitted {', '.join(cal.labels)} to {', '.join(cal.signals)} by {st['method']}: {st['message']} "
-                    f"({st['simulations']} simulations). Residuals normalised by each signal's measured "
-                    f"{st['normalise']}; cost {st['cost_start']:.4g} -> {st['cost_final']:.4g}."),
+                    f"Residuals normalised by each signal's {NORMALISED[st['normalise']]}; "
+                    f"cost {st['cost_start']:.4g} -> {st['cost_final']:.4g}."),
+              ("p", search_text(cal)),
               ("p", f"Sensor model: {cal.sensor.describe()}.")]
     blocks += [("warn", w) for w in cal.warnings]
+    blocks += noise_blocks(cal)
     rows = []
     for f in cal.free:
         est, se = cal.estimates[f.name], cal.standard_errors[f.name]
@@ -35,8 +37,11 @@ def calibration_blocks(cal, figures: bool = True) -> list:
     blocks += [("h2", "Estimates"),
                ("table", ["parameter", "start", "estimate", "standard error", "relative SE", f"{level} interval",
                           "bounds"], rows),
-               ("p", "Standard errors assume independent residuals and a correct model; model error and "
-                     "correlated sensor errors make the true uncertainty larger."),
+               ("p", f"Intervals: {INTERVAL_METHOD}. They mean what they say when the fit is consistent "
+                     "with the noise (above): in tests on records made by the model, 95 % intervals held the true "
+                     "values at the nominal rate (docs/validation_and_calibration.md, section 3.6). A model error "
+                     "that looks like noise, or sensor errors correlated over seconds, make the true uncertainty "
+                     "larger."),
                ("h2", "Correlations of the estimates"),
                ("table", [""] + cal.labels, [[a] + [float(v) for v in cal.correlation[i]]
                                               for i, a in enumerate(cal.labels)]),
@@ -49,6 +54,10 @@ def calibration_blocks(cal, figures: bool = True) -> list:
     blocks.append(("table", ["signal", "unit", "RMSE before", "RMSE after", "NRMSE before", "NRMSE after",
                              "R² before", "R² after", "mean error before", "mean error after"], rows))
     blocks += validation_report.cycle_blocks(cal.after)
+    if cal.before.alignment_check:
+        blocks += [("h2", "Time offset at the start values")]
+        blocks += [("warn", w) for w in cal.before.warnings]
+        blocks += validation_report.alignment_blocks(cal.before.alignment_check)[1:]
     if figures:
         for name in cal.signals:
             b, a = cal.before.signals[name], cal.after.signals[name]
@@ -58,6 +67,42 @@ def calibration_blocks(cal, figures: bool = True) -> list:
             blocks.append(("img", f"figure_{name}.png", f"{name}: before and after calibration",
                            figure_png(fig)))
     return blocks
+
+
+NORMALISED = {"noise": "noise level (given by --noise, else estimated from the residual)",
+              "std": "measured standard deviation", "range": "measured range (max - min)"}
+
+
+def search_text(cal) -> str:
+    """How the fit was searched for, and what it cost, in simulations per stage."""
+    st = cal.statistics
+    stages = ", ".join(f"{k} {v}" for k, v in st["simulations_by_stage"].items())
+    window = st["offset_window_s"]
+    offset = (f"the time offset fitted within {window[0]:.4g} .. {window[1]:.4g} s ({st['offset_window_reason']})"
+              if window else "the time offset given")
+    return (f"Search: the start values and {st['global_points']} points of a scrambled Sobol' sequence over the "
+            f"bounds (log-uniform for positive bounds), each at its best time offset, on the first "
+            f"{st['global_record_s']:.3g} s of the record; least squares from the best {st['local_starts']}, then "
+            f"on the whole record; {offset}. Cost: {st['simulations']} simulations ({stages}).")
+
+
+def noise_blocks(cal) -> list:
+    """The final residual against each signal's noise level, and the verdict."""
+    from alpc.measured.sensors import unit_of
+    from alpc.results import display_unit
+
+    check = cal.statistics["fit_check"]
+    rows = []
+    for name, entry in check["signals"].items():
+        unit, factor = display_unit(name, unit_of(name))
+        rows.append([name, unit, entry["noise"] * factor, entry["noise_source"], entry["rms"] * factor,
+                     entry["ratio"]])
+    return [("h2", "The fit against the noise"),
+            ("p", f"Fit check: {fit_check_text(check)}. Under noise alone each ratio is about 1 and the reduced "
+                  f"chi-square too; above {check['limit']:g} the residual holds something the noise cannot "
+                  f"explain (a local minimum, a wrong sensor model, something the model lacks), and the "
+                  f"intervals below understate the uncertainty."),
+            ("table", ["signal", "unit", "noise level", "noise from", "residual RMS", "RMS / noise"], rows)]
 
 
 def calibration_title(cal) -> str:

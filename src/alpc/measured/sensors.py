@@ -98,11 +98,20 @@ class SimulatedSensors:
         self._angle = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(self.t))])
         self._phase = np.random.default_rng(sensor.seed).random()
 
+    def time_constant(self, name) -> float:
+        """The first-order lag [s] of the sensor of ``name`` (0: read instantly)."""
+        return {FLOW_SIGNALS_UNIT: self.sensor.flow_time_constant, "Pa": self.sensor.pressure_time_constant,
+                "N*m": self.sensor.pressure_time_constant}.get(self.result.units[name], 0.0)
+
+    def instantaneous(self, name) -> bool:
+        """Whether ``name`` is read at an instant (no lag, no encoder gate): the readings a fast
+        event makes jump."""
+        return self.time_constant(name) == 0.0 and not (name == "motor_speed" and self.sensor.encoder_pulses)
+
     def _grid(self, name):
         if name not in self._lagged:
-            values, unit = self.result[name], self.result.units[name]
-            tau = {FLOW_SIGNALS_UNIT: self.sensor.flow_time_constant, "Pa": self.sensor.pressure_time_constant,
-                   "N*m": self.sensor.pressure_time_constant}.get(unit, 0.0)
+            values = self.result[name]
+            tau = self.time_constant(name)
             if tau > 0:
                 values = first_order_lag(self.t, values, tau)
             self._lagged[name] = values
@@ -116,26 +125,28 @@ class SimulatedSensors:
         return self._integrals[name]
 
     def at(self, times, names, smooth: bool = False, gate: float | None = None, rng=None,
-           aperture: float = 0.0) -> dict[str, np.ndarray]:
+           aperture: float | Mapping[str, float] = 0.0) -> dict[str, np.ndarray]:
         """Sensor readings [SI] of ``names`` at simulated ``times``. ``smooth`` leaves out the
         random parts (quantisation, noise) and keeps the gate average and lag: what a
         least-squares fit should match. ``gate`` [s] is used when the sensor model has none.
 
-        ``aperture`` [s] (> 0 only with ``smooth``): each reading other than an encoder's is the
-        mean over that window centred on its time, the expected value of a sample taken at an
-        unknown instant within it. A fast event (a flow that stops within 1 ms at a stroke end)
-        then moves a reading continuously as the event moves across a sample time, where an
-        instantaneous reading would jump; the encoder's gate average is continuous already.
-        Before the simulated start the window sees the t = 0 values."""
+        ``aperture`` [s] (one for all, or signal -> aperture; > 0 only with ``smooth``): each
+        reading other than an encoder's is the mean over that window centred on its time, the
+        expected value of a sample taken at an unknown instant within it. A fast event (a flow
+        that stops within 1 ms at a stroke end) then moves a reading continuously as the event
+        moves across a sample time, where an instantaneous reading would jump; the encoder's gate
+        average is continuous already. Before the simulated start the window sees the t = 0 values."""
         times = np.asarray(times, dtype=float)
-        if aperture and not smooth:
+        apertures = aperture if isinstance(aperture, Mapping) else {name: aperture for name in names}
+        if any(apertures.get(name, 0.0) for name in names) and not smooth:
             raise ValueError("an aperture is for smooth readings only")
         out = {}
         for name in names:
+            width = apertures.get(name, 0.0)
             if name == "motor_speed" and self.sensor.encoder_pulses:
                 out[name] = self._encoder(times, self.sensor.encoder_gate or gate, smooth)
-            elif aperture > 0.0:
-                out[name] = self._window_mean(name, times, aperture)
+            elif width > 0.0:
+                out[name] = self._window_mean(name, times, width)
             else:
                 out[name] = np.interp(times, self.t, self._grid(name))
             std = self.sensor.noise.get(name, 0.0)
