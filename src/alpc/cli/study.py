@@ -1,9 +1,11 @@
 """``alpc study``: the paper's four studies and report, or one study on any grid."""
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
-from alpc.cli.options import add_force_option, time_value
+from alpc.cli.options import add_force_option, count, time_value
+from alpc.io.progress import enabled as progress_enabled
 
 #: The keys of alpc.studies.paper.STUDIES, spelled here so that building the parser imports no
 #: simulation (a unit test keeps the two equal).
@@ -17,9 +19,9 @@ def register(sub) -> None:
                                     "500mm:1500mm:11, or a list, e.g. 700mm,900mm (area_ratio: plain numbers)")
     p.add_argument("--no-fine", action="store_true", help="only the paper's three values (no finer grid)")
     p.add_argument("--duration", default=None, help="simulated time per run (default 60s)")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--workers", default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://HOST:PORT")
-    p.add_argument("--dask-local", type=int, default=None, metavar="N", help="start a local Dask cluster of N workers")
+    p.add_argument("--dask-local", default=None, metavar="N", help="start a local Dask cluster of N workers")
     p.add_argument("--drive", metavar="CYCLE", help="drive each design in the car instead: a shipped cycle "
                                                     "(alpc cycles list), a CSV file or constant:SPEED:DURATION "
                                                     "(docs/drive.md#studies)")
@@ -27,7 +29,9 @@ def register(sub) -> None:
     p.add_argument("--params", default=None, help="with --drive: the car's parameter set (default city-car)")
     p.add_argument("--out", default="alpc-study", help="output folder (default alpc-study); a used one needs --force")
     add_force_option(p)
-    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars (shown on a terminal; "
+                                                              "ALPC_PROGRESS=1: anywhere)")
+    p.add_argument("--quiet", action="store_true", dest="no_progress", help=argparse.SUPPRESS)  # read until 0.3
     p.set_defaults(func=_cmd_study)
 
 
@@ -42,7 +46,7 @@ def _cmd_study(args) -> int:
                                 f"studies run the 'paper' set on its test bench")
     from alpc.errors import ScenarioError
     from alpc.io.outputs import staged_output, write_json
-    from alpc.studies.paper import STUDIES, STUDY_DURATION, parse_values, run_study
+    from alpc.studies.paper import STUDIES, STUDY_DURATION, paper_values_si, parse_values, run_study
     from alpc.io.report import write_report
     from alpc.studies.paper_report import VERDICTS, report_blocks, verdict_waveform, write_study_tables
 
@@ -55,19 +59,29 @@ def _cmd_study(args) -> int:
         results = {}
         for key in keys:
             results[key] = run_study(key, values=values[key], fine=not args.no_fine, duration=duration,
-                                     workers=args.workers, scheduler=args.scheduler, dask_local=args.dask_local,
-                                     progress=not args.quiet)
+                                     workers=count(args.workers, "--workers"), scheduler=args.scheduler,
+                                     dask_local=count(args.dask_local, "--dask-local"),
+                                     progress=progress_enabled(not args.no_progress))
         for key, res in results.items():
             write_study_tables(res, stage / f"study_{key}")
-        verdicts = []
+        verdicts, missing = [], {}
+        for key in keys:  # a study's verdict needs the paper's three values among those run
+            res = results[key]
+            if len(res.paper_values) == len(paper_values_si(res.study)):
+                verdicts.append(VERDICTS[key](res))
+            else:
+                missing[key] = res.study
         if args.which == "paper":
-            verdicts = [VERDICTS[k](results[k]) for k in keys]
             base_curve = results["stroke"].curves.get(0.9) or next(iter(results["stroke"].curves.values()))
             verdicts.append(verdict_waveform(base_curve))
         write_report(report_blocks(results, verdicts), stage, "report", "alpc: the paper's parameter studies")
         write_json(stage / "verdicts.json", [v.__dict__ for v in verdicts])
     for v in verdicts:
         print(f"{v.status:>18}: {v.claim}")
+    for key, study in missing.items():
+        shown = "/".join(f"{v:g}" for v in study.paper_values)
+        print(f"{'no verdict':>18}: study {key}: the paper's values ({shown} {study.unit}) are not all among the "
+              f"values run; add them to --values for the verdict of its claim")
     print(f"wrote {Path(args.out) / 'report.md'}, report.html and per-study tables and figures")
     return 0
 
@@ -104,8 +118,9 @@ def _cmd_drive_study(args) -> int:
     values = {k: parse_values(STUDIES[k], args.values, base) if args.values else None for k in keys}
     command = "alpc " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["study"] else f"alpc study {args.which}"
     with staged_output(args.out, force=args.force) as stage:  # refuses a used folder before any run
-        results = {key: run_study(key, values=values[key], fine=not args.no_fine, base=base, workers=args.workers,
-                                  scheduler=args.scheduler, dask_local=args.dask_local, progress=not args.quiet,
+        results = {key: run_study(key, values=values[key], fine=not args.no_fine, base=base,
+                                  workers=count(args.workers, "--workers"), scheduler=args.scheduler,
+                                  dask_local=count(args.dask_local, "--dask-local"), progress=progress_enabled(not args.no_progress),
                                   scenario=scenario) for key in keys}
         for key, res in results.items():
             write_study_tables(res, stage / f"study_{key}")

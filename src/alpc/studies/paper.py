@@ -19,8 +19,11 @@ from alpc.parameters.units import to_si
 from alpc.models import model_of_scenario
 from alpc.simulation import Scenario, simulate
 
-#: Simulated time of every study run [s]: at least three complete cycles after the first even for
-#: the slowest designs of the fine grids (area ratio 4 cycles in about 14 s).
+#: Every study run ends after this many complete cycles after the first (the averaging window), so
+#: every design's averages rest on the same number of cycles ...
+STUDY_CYCLES = 3
+#: ... at the latest after this simulated time [s] (the slowest designs of the fine grids, area
+#: ratio 4, cycle in about 14 s; a design that has fewer cycles by then says so in its row)
 STUDY_DURATION = 60.0
 
 
@@ -112,10 +115,12 @@ def _si(study: StudyDefinition, text: str, origin: str) -> float:
         raise ParameterError(f"{spec.name} = {text} has no unit (from {origin}); write {text}{u}, e.g. "
                              f"--values {study.fine_grid[0]:g}{u}:{study.fine_grid[1]:g}{u}:{study.fine_grid[2]}")
     if not spec.si_unit:
+        from alpc.parameters.units import QuantityTextError, read_number
+
         try:
-            return float(text)
-        except ValueError:
-            raise ParameterError(f"{spec.name} = {text!r} must be a plain number (from {origin})") from None
+            return read_number(text)  # not float(): it reads "8_0" as 80
+        except QuantityTextError as exc:
+            raise ParameterError(f"{spec.name} = {text!r} {exc} (from {origin})") from None
     return to_si(text, spec, origin)
 
 
@@ -157,7 +162,7 @@ def run_study(key: str, values=None, fine: bool = True, base: ParameterSet | str
               progress: bool = True, curve_values=None, scenario=None) -> StudyResult:
     """Run study ``key`` on ``values`` (SI; default: the paper's values plus, if ``fine``, the fine
     grid). Time curves are kept for ``curve_values`` (default: the paper's values, or the given
-    values when there are at most five). ``scenario`` replaces ``Scenario(duration)``: a drive
+    values when there are at most five, else the first, middle and last of them). ``scenario`` replaces ``Scenario(duration)``: a drive
     (:class:`alpc.DriveScenario`, with a car's base set) drives each design in the car, and its
     table holds the drive's metrics (no time curves: the car's model draws none for studies)."""
     from alpc.studies.runner import run_designs
@@ -170,14 +175,15 @@ def run_study(key: str, values=None, fine: bool = True, base: ParameterSet | str
         curve_values = paper if curve_values is None else curve_values
     else:
         values = unique_values(values, prefer=paper)
-        if curve_values is None:
-            curve_values = values if len(values) <= 5 else ()
+        if curve_values is None:  # every value, or the ends and the middle of a longer grid
+            curve_values = values if len(values) <= 5 else (values[0], values[len(values) // 2], values[-1])
     if scenario is None:
-        scenario = Scenario(duration=duration)
+        scenario = Scenario(duration=duration, cycles=STUDY_CYCLES)
     elif not model_of_scenario(scenario).study_curves:
         curve_values = ()
     table = run_designs(base, [{study.parameter: v} for v in values], scenario=scenario, workers=workers,
-                        scheduler=scheduler, dask_local=dask_local, progress=progress)
+                        scheduler=scheduler, dask_local=dask_local,
+                        progress=f"alpc study {key}" if progress else False)
     curves = {v: simulate(base.with_values({study.parameter: v}), scenario) for v in curve_values}
     return StudyResult(study, table, values, tuple(v for v in paper if any(np.isclose(v, values))), curves,
                        scenario)
