@@ -6,6 +6,7 @@ exit code 2 with one stderr line naming the file, column, line or parameter, no 
 nothing written, and no simulation started.
 """
 import json
+import re
 
 import pandas as pd
 import pytest
@@ -43,7 +44,25 @@ def test_validate_on_the_shipped_record(tmp_path, capsys):
     assert html.count("data:image/png;base64,") == 3 and ".png\"" not in html
     md = (out / "report.md").read_text()
     assert "| motor_speed | r/min |" in md and "Per-cycle averages and variances" in md
-    assert "time offset" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "time offset" in captured.out
+    assert "alpc validate" not in captured.err  # progress only on a terminal (or ALPC_PROGRESS=1)
+
+
+def test_validate_shows_its_progress(tmp_path, capsys, monkeypatch):
+    """Oracle: the house progress bar (alpc.io.progress, delay set to 0, shown anywhere): the
+    one simulation's progress, labelled, on stderr, and --no-progress silences it."""
+    import alpc.io.progress as progress
+
+    monkeypatch.setattr(progress, "AFTER_S", 0.0)
+    monkeypatch.setenv("ALPC_PROGRESS", "1")
+    argv = ["validate", "--data", DATA, *SENSORS, "--no-plot", "--out"]
+    assert cli.main([*argv, str(tmp_path / "a")]) == 0
+    captured = capsys.readouterr()
+    assert "alpc validate: " in captured.err and " s simulated" in captured.err
+    assert "s simulated" not in captured.out
+    assert cli.main([*argv, str(tmp_path / "b"), "--no-progress"]) == 0
+    assert "s simulated" not in capsys.readouterr().err
 
 
 def test_validate_reversal_alignment_with_the_true_parameters(tmp_path):
@@ -59,10 +78,16 @@ def test_validate_reversal_alignment_with_the_true_parameters(tmp_path):
     assert all(s["r2"] > 0.97 for s in metrics["signals"].values())
 
 
-def test_quick_calibrate_on_the_shipped_record(tmp_path, capsys):
+def test_quick_calibrate_on_the_shipped_record(tmp_path, capsys, monkeypatch):
     """Oracle: the shipped record's truth (damping 0.0095 N m s/rad, C_d 0.58 with Coulomb
     120 N). Fitting two of the three leaves Coulomb friction at 100 N, so the estimates absorb
-    it: tolerance 3 %. The calibrated file must load and fit better than the start."""
+    it: tolerance 3 %. The calibrated file must load and fit better than the start. Progress
+    (the house bar with its delay set to 0, shown anywhere): each stage labelled on stderr, the
+    global stage against its known total, nothing of it on stdout."""
+    import alpc.io.progress as progress
+
+    monkeypatch.setattr(progress, "AFTER_S", 0.0)
+    monkeypatch.setenv("ALPC_PROGRESS", "1")  # capsys is no terminal
     out = tmp_path / "cal"
     code = cli.main(["calibrate", "--data", DATA, *SENSORS, "--out", str(out), "--no-plot",
                      "--free", "load.damping,hydraulics.orifice_discharge_coefficient", "--signals", "flow,speed",
@@ -76,8 +101,16 @@ def test_quick_calibrate_on_the_shipped_record(tmp_path, capsys):
     for name in ("motor_flow", "motor_speed"):
         assert record["after"]["signals"][name]["r2"] > record["before"]["signals"][name]["r2"]
     assert record["bounds"]["load.damping"] == [0.004, 0.02]
-    text = capsys.readouterr().out
+    captured = capsys.readouterr()
+    text = captured.out
     assert "load.damping =" in text and "+-" in text
+    # the global stage's work is known in advance (the start and 16 Sobol' points on the first
+    # quarter): its bar ends at its total
+    ends = re.findall(r"alpc calibrate: global stage: (\d+) of (\d+) s simulated", captured.err)
+    assert ends and ends[-1][0] == ends[-1][1], captured.err
+    for stage in ("least squares", "noise weighting", "uncertainty"):
+        assert f"alpc calibrate: {stage}: " in captured.err, stage
+    assert "simulated" not in text
 
 
 def _csv(tmp_path, text, name="run.csv"):
@@ -124,11 +157,25 @@ BAD = {
                           ["--flow-lag", "fast"]),
     "bare sensor time": (lambda p: ["--data", DATA, "--free", "load.damping", "--flow-lag", "50"],
                          ["--flow-lag", "no unit"]),  # 50 is not 50 s: a time says its unit
+    # whole numbers are read strictly (int() would take 1_0 as 10 and argparse's type=int a traceback-free
+    # but unnamed error): the option and the value as typed
+    "seed with an underscore": (lambda p: ["--data", DATA, "--seed", "1_0"],
+                                ["--seed = '1_0' has an underscore in its number; write 10"]),
+    "encoder pulses with an underscore": (lambda p: ["--data", DATA, "--encoder-pulses", "6_0"],
+                                          ["--encoder-pulses = '6_0' has an underscore in its number; write 60"]),
+    "evaluations with a Unicode minus": (lambda p: ["--data", DATA, "--free", "load.damping",
+                                                    "--max-evaluations", "\u22125"],
+                                         ["--max-evaluations = '\u22125' must be a whole number >= 1"]),
+    "no stages": (lambda p: ["--data", DATA, "--free", "load.damping", "--stages", "0"],
+                  ["--stages = '0' must be >= 1"]),
+    "negative starts": (lambda p: ["--data", DATA, "--free", "load.damping", "--starts", "-1"],
+                        ["--starts = '-1' must be a whole number >= 0"]),
 }
 
 
 CALIBRATE_ONLY = {"unknown free parameter", "free parameter without bounds", "bounds without units",
-                  "free auto parameter without a start"}
+                  "free auto parameter without a start", "evaluations with a Unicode minus", "no stages",
+                  "negative starts"}
 RUNS = [("calibrate", case) for case in sorted(BAD)] + [("validate", c) for c in sorted(BAD) if c not in CALIBRATE_ONLY]
 
 

@@ -5,7 +5,7 @@ first simulation runs; a problem is an AlpcError, which the CLI prints as one li
 """
 from __future__ import annotations
 
-from alpc.cli.options import add_force_option, load_parameters, time_value
+from alpc.cli.options import add_force_option, count, load_parameters, time_value
 from alpc.errors import DataError
 
 
@@ -44,17 +44,12 @@ def _sensor(args):
             raise DataError(f"--noise {name}={text!r} has no unit; e.g. 0.2L/min, 20r/min, 5kPa")
         convert = unit_converter(unit, signal, f"--noise {name}")
         noise[signal] = float(convert([number])[0] - convert([0.0])[0])
-    pulses = args.encoder_pulses
-    if pulses is not None:
-        try:
-            pulses = int(pulses)
-        except ValueError:
-            raise DataError(f"--encoder-pulses {args.encoder_pulses!r} must be a whole number per revolution") from None
+    pulses = count(args.encoder_pulses, "--encoder-pulses")  # int() would read 1_0 as 10
     return SensorModel(encoder_pulses=pulses,
                        encoder_gate=time_value(args.encoder_gate, "--encoder-gate") if args.encoder_gate else None,
                        flow_time_constant=time_value(args.flow_lag, "--flow-lag") if args.flow_lag else 0.0,
                        pressure_time_constant=time_value(args.pressure_lag, "--pressure-lag") if args.pressure_lag else 0.0,
-                       noise=noise, seed=args.seed)
+                       noise=noise, seed=count(args.seed, "--seed", minimum=0))
 
 
 def _inputs(args):
@@ -80,16 +75,42 @@ def _inputs(args):
     return pset, sensor, measurement, names, offset, max_offset
 
 
+class _StageProgress:
+    """The house progress bar (alpc.io.progress.TimeProgress) for each stage of a calibration in
+    turn, labelled "alpc calibrate: STAGE": calibrate's ``progress(stage, seconds, total)``."""
+
+    def __init__(self, show: bool):
+        self.show, self.stage, self.bar = show, None, None
+
+    def __call__(self, stage: str, seconds: float, total: float) -> None:
+        from alpc.io.progress import TimeProgress
+
+        if stage != self.stage:
+            self.close()
+            self.stage, self.bar = stage, TimeProgress(total, f"alpc calibrate: {stage}", self.show)
+        self.bar(seconds)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
 def _cmd_validate(args) -> int:
     from alpc.io.outputs import staged_output
-    from alpc.measured.validation import validate
+    from alpc.io.progress import TimeProgress, enabled
+    from alpc.measured.validation import validate, validation_scenario
     from alpc.measured.validation_report import write_comparison
 
     pset, sensor, measurement, names, offset, max_offset = _inputs(args)
-    with staged_output(args.out, force=args.force) as stage:  # refuses a used folder before any run
-        comparison = validate(measurement, pset, sensor, align=args.align, offset=offset, max_offset=max_offset,
-                              names=names)
-        write_comparison(comparison, stage, figures=not args.no_plot)
+    progress = TimeProgress(validation_scenario(measurement, offset, max_offset).duration, "alpc validate",
+                            enabled(not args.no_progress))
+    try:
+        with staged_output(args.out, force=args.force) as stage:  # refuses a used folder before any run
+            comparison = validate(measurement, pset, sensor, align=args.align, offset=offset, max_offset=max_offset,
+                                  names=names, on_progress=progress)
+            write_comparison(comparison, stage, figures=not args.no_plot)
+    finally:
+        progress.close()
     print(f"alpc validate: {measurement.describe()}")
     print(f"  parameter set '{pset.label}'; time offset {comparison.alignment.offset:.4f} s "
           f"({comparison.alignment.method}); sensors: {sensor.describe()}")
@@ -110,6 +131,7 @@ def _cmd_calibrate(args) -> int:
     from alpc.measured.calibration import calibrate, fit_check_text, resolve_free_parameters
     from alpc.measured.calibration_report import write_calibration
     from alpc.io.outputs import staged_output
+    from alpc.io.progress import enabled
 
     pset, sensor, measurement, names, offset, max_offset = _inputs(args)
     free = resolve_free_parameters(pset, args.free.split(","), _pairs(args.bounds, "--bounds"),
@@ -123,23 +145,25 @@ def _cmd_calibrate(args) -> int:
     if any(not w >= 0 for w in weights.values()):
         raise DataError("--weights must be >= 0")
     smoothing = time_value(args.smoothing, "--smoothing")
-    if not args.max_evaluations >= 1 or not args.stages >= 1:
-        raise DataError("--max-evaluations and --stages must be >= 1")
-    if args.starts is not None and not args.starts >= 0:
-        raise DataError(f"--starts = {args.starts} must be >= 0 (from --starts)")
+    max_evaluations, stages = count(args.max_evaluations, "--max-evaluations"), count(args.stages, "--stages")
+    starts = count(args.starts, "--starts", minimum=0)
     fitted = names or list(measurement.signals)
     for name in sensor.noise:
         if name not in fitted:
             raise DataError(f"--noise {name} must name a fitted signal ({', '.join(fitted)}) (from --noise)")
-    with staged_output(args.out, force=args.force) as stage:  # refuses a used folder before any run
-        print(f"alpc calibrate: {measurement.describe()}")
-        print("  free: " + "; ".join(f"{f.name} from {f.show(f.start)} in [{f.show(f.low, 4)}, {f.show(f.high, 4)}]"
-                                     for f in free))
-        cal = calibrate(measurement, pset, free, sensor, names=names, weights=weights, normalise=args.normalise,
-                        offset=offset, max_offset=max_offset, max_evaluations=args.max_evaluations,
-                        smoothing=smoothing, stages=args.stages, starts=args.starts, seed=args.seed,
-                        noise=sensor.noise)
-        write_calibration(cal, stage, figures=not args.no_plot)
+    progress = _StageProgress(enabled(not args.no_progress))
+    try:
+        with staged_output(args.out, force=args.force) as stage:  # refuses a used folder before any run
+            print(f"alpc calibrate: {measurement.describe()}", flush=True)  # before the bars on stderr
+            print("  free: " + "; ".join(f"{f.name} from {f.show(f.start)} in [{f.show(f.low, 4)}, "
+                                         f"{f.show(f.high, 4)}]" for f in free), flush=True)
+            cal = calibrate(measurement, pset, free, sensor, names=names, weights=weights, normalise=args.normalise,
+                            offset=offset, max_offset=max_offset, max_evaluations=max_evaluations,
+                            smoothing=smoothing, stages=stages, starts=starts, seed=sensor.seed,
+                            noise=sensor.noise, progress=progress)
+            write_calibration(cal, stage, figures=not args.no_plot)
+    finally:
+        progress.close()
     st = cal.statistics
     stages = ", ".join(f"{k} {v}" for k, v in st["simulations_by_stage"].items())
     print(f"  {st['message']} ({st['simulations']} simulations: {stages}); cost {st['cost_start']:.4g} -> "
@@ -165,6 +189,8 @@ def _cmd_calibrate(args) -> int:
 
 
 def _common(p, out_default):
+    from alpc.cli.simulate import add_progress_option
+
     p.add_argument("--data", required=True, help="measured CSV: a time column and signals, units in the headers")
     p.add_argument("--mapping", help="TOML/JSON file mapping other column names to alpc signals")
     p.add_argument("--params", default="paper-experiment", help="built-in set or TOML file (default: paper-experiment)")
@@ -182,11 +208,12 @@ def _common(p, out_default):
                    help="sensor noise (standard deviation), e.g. flow=0.2L/min: validate adds it to the simulated "
                         "signal; calibrate takes it as the measured signal's known noise level (the weights and the "
                         "fit check; default: estimated from the residual)")
-    p.add_argument("--seed", type=int, default=0,
+    p.add_argument("--seed", default="0",
                    help="seed of the noise, the encoder phase and calibrate's global stage (default 0)")
     p.add_argument("--out", default=out_default, help=f"output folder (default {out_default}); a used one needs --force")
     add_force_option(p)
     p.add_argument("--no-plot", action="store_true", help="skip the figures")
+    add_progress_option(p)
 
 
 def register(subparsers) -> None:
@@ -205,11 +232,11 @@ def register(subparsers) -> None:
                      help="scale of each signal's residuals: its noise level (default; given by --noise or "
                           "estimated from the residual), or its measured std or range")
     cal.add_argument("--smoothing", default="20ms", help="Gaussian smoothing of both signals in the fit (20ms; 0 off)")
-    cal.add_argument("--max-evaluations", type=int, default=100,
+    cal.add_argument("--max-evaluations", default="100",
                      help="maximum function evaluations of each least-squares run (default 100)")
-    cal.add_argument("--stages", type=int, default=2,
+    cal.add_argument("--stages", default="2",
                      help="fit the first quarter of the record, then all of it (2, default); 1: all at once")
-    cal.add_argument("--starts", type=int, default=None,
+    cal.add_argument("--starts", default=None,
                      help="points of the global stage, a Sobol' sequence over the bounds (default 8 per free "
                           "parameter, rounded up to a power of 2; 0: the start values only)")
     cal.set_defaults(func=_cmd_calibrate)

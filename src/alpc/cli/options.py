@@ -69,8 +69,8 @@ def add_runner_options(parser) -> None:
     parser.add_argument("--dask-local", metavar="N", help="start a local Dask cluster of N worker processes")
 
 
-def count(text, option: str) -> int | None:
-    """A whole number >= 1 given to ``option``, or None when the option is absent."""
+def count(text, option: str, minimum: int = 1) -> int | None:
+    """A whole number >= ``minimum`` given to ``option``, or None when the option is absent."""
     from alpc.errors import ScenarioError
 
     if text is None:
@@ -80,8 +80,8 @@ def count(text, option: str) -> int | None:
         raise ScenarioError(f"{option} = {text!r} has an underscore in its number; write {shown.replace('_', '')} "
                             f"if that is the count meant (digits only)")
     if not (shown.isascii() and shown.isdigit()) or len(shown) > 12:  # int() reads "1_0" as 10
-        raise ScenarioError(f"{option} = {text!r} must be a whole number >= 1")
+        raise ScenarioError(f"{option} = {text!r} must be a whole number >= {minimum}")
     value = int(shown)
-    if value < 1:
-        raise ScenarioError(f"{option} = {text!r} must be >= 1")
+    if value < minimum:
+        raise ScenarioError(f"{option} = {text!r} must be >= {minimum}")
     return value

@@ -62,8 +62,9 @@ GLOBAL_POINTS_PER_PARAMETER = 8
 LOCAL_STARTS = 3  # least-squares runs from the best points of the global stage
 SCREEN_TOLERANCE = 1e-4  # their ftol: enough to rank the basins
 CACHE_RUNS = 4
-INTERVAL_METHOD = "Student t on the sandwich covariance (Newey-West), its Jacobian over +-1 standard error"
+INTERVAL_METHOD = "Student t on the sandwich covariance (Newey-West), its Jacobian over the interval's scale"
 COARSE_STEPS = 4  # at most this many Gauss-Newton steps with the Jacobian over +-1 standard error
+WIDER_SCALES, WIDER_BY = 2, 1.25  # Jacobians over 4 and 16 times that, kept while they widen an error by 25 %
 VALLEY_ROUNDS = 3  # at most this many searches along the least determined direction
 NOISE_ITERATIONS = 3  # at most this many fits reweighted by the noise levels
 NOISE_SETTLED = 0.1  # the levels have settled when none changes by more than this fraction
@@ -281,15 +282,33 @@ class _Run:
         self.sensors = SimulatedSensors(result, sensor)
 
 
+class _Progress:
+    """Simulated seconds of the stage under way, for a display: ``show(stage, seconds, total)``
+    after each simulation (``total`` [s]: ``math.inf`` when the stage's work is not known in
+    advance); ``show`` None: nothing shown."""
+
+    def __init__(self, show):
+        self.show, self.stage, self.done, self.total = show, None, 0.0, math.inf
+
+    def begin(self, stage: str, total: float = math.inf) -> None:
+        self.stage, self.done, self.total = stage, 0.0, total
+
+    def simulated(self, seconds: float) -> None:
+        self.done += seconds
+        if self.show is not None and self.stage is not None:
+            self.show(self.stage, self.done, self.total)
+
+
 class _Problem:
     """The least-squares problem on one record (or a prefix of it): scaled unknowns z (the free
     parameters, then the offset when it is fitted, bounded by ``window``) -> normalised residuals.
     Simulations are cached by their free values, so a change of the offset alone costs none."""
 
     def __init__(self, measurement, parameters, free, sensor, names, weights, scales, smoothing,
-                 offset, window, counter):
+                 offset, window, counter, progress=None):
         self.m, self.parameters, self.free, self.sensor = measurement, parameters, free, sensor
         self.names, self.offset, self.counter = names, offset, counter
+        self.progress = progress or _Progress(None)
         self.window = window
         self.smooth = _smoother(smoothing / measurement.sampling_step)
         self.measured = {n: self.smooth(measurement.signals[n]) for n in names}
@@ -371,6 +390,7 @@ class _Problem:
             self.counter["retried"] = self.counter.get("retried", 0) + 1
             result = _simulation.simulate(pset, dataclasses.replace(self.scenario, rtol=RETRY_TOLERANCE,
                                                                     atol=RETRY_TOLERANCE))
+        self.progress.simulated(self.scenario.duration)
         run = _Run(x.copy(), pset, sensor, result)
         self._cache[key] = run
         while len(self._cache) > CACHE_RUNS:
@@ -508,7 +528,7 @@ def calibrate(measurement, parameters: ParameterSet, free: list[FreeParameter], 
               weights: Mapping[str, float] | None = None, normalise: str = "noise", offset: float | None = None,
               max_offset: float = 2.0, max_evaluations: int = 100, confidence_level: float = 0.95,
               smoothing: float = DEFAULT_SMOOTHING, stages: int = 2, starts: int | None = None,
-              seed: int | None = 0, noise: Mapping[str, float] | None = None) -> Calibration:
+              seed: int | None = 0, noise: Mapping[str, float] | None = None, progress=None) -> Calibration:
     """Fit ``free`` to ``measurement``; see the module docstring.
 
     ``offset`` [s] fixes the time offset; otherwise it is fitted among the physical lags of
@@ -517,7 +537,10 @@ def calibrate(measurement, parameters: ParameterSet, free: list[FreeParameter], 
     ``stages``: fit the first 4**-(stages-1) of the record first, then longer ones (1: whole only).
     ``starts``: points of the global stage (default :func:`default_global_points`; 0: only the
     start values), drawn with ``seed``. ``noise``: signal -> known noise standard deviation [SI]
-    for the fit check (the others are estimated from the residual)."""
+    for the fit check (the others are estimated from the residual). ``progress(stage, seconds,
+    total)``: called after each simulation with the stage under way ("start", "global stage",
+    "least squares", "noise weighting", "valley search", "uncertainty"), the seconds it has
+    simulated so far and their total (``math.inf`` when not known in advance)."""
     from scipy import stats
 
     from alpc.measured import uncertainty
@@ -546,16 +569,18 @@ def calibrate(measurement, parameters: ParameterSet, free: list[FreeParameter], 
     low, high, window_reason = offset_window(measurement, names, max_offset)
     counter = {"simulations": 0}
     spent = {}
+    tracker = _Progress(progress)
 
     def problem(record):
         return _Problem(record, parameters, free, sensor, names, weights, scales, smoothing, offset, (low, high),
-                        counter)
+                        counter, tracker)
 
     def mark(stage):
         spent[stage] = counter["simulations"] - sum(spent.values())
 
     whole = problem(measurement)
     start = np.array([f.start for f in free])
+    tracker.begin("start")
     run0 = whole.run(start)
     before = validation.compare(measurement, run0.result, run0.sensor, offset=offset, max_offset=max_offset,
                                 names=names)
@@ -568,6 +593,7 @@ def calibrate(measurement, parameters: ParameterSet, free: list[FreeParameter], 
     parts = [whole if end >= measurement.time[-1] else problem(_prefix(measurement, end)) for end in ends]
     first = parts[0]
     candidates, failed = [], 0
+    tracker.begin("global stage", (starts + (first is not whole)) * first.scenario.duration)
     for x in np.vstack([start[None, :], global_points(free, starts, seed)]):
         try:
             shift, cost = first.best_offset(first.run(x))
@@ -580,6 +606,7 @@ def calibrate(measurement, parameters: ParameterSet, free: list[FreeParameter], 
     mark("global")
 
     # local stage: least squares from the best few, then on the longer records from the best
+    tracker.begin("least squares")
     evaluations = 0
     fits = []
     for cost, x, shift in candidates[:LOCAL_STARTS]:
@@ -605,6 +632,7 @@ def calibrate(measurement, parameters: ParameterSet, free: list[FreeParameter], 
     # noise weighting: each signal's residual divided by its noise level (given, or estimated
     # at the fit so far), fitted again until the levels settle
     reweighted = 0
+    tracker.begin("noise weighting" if normalise == "noise" else "least squares")
     if normalise == "noise":
         whole = whole.with_aperture(FINAL_APERTURE)
         levels = whole.noise_levels(whole.z(x, shift), noise)
@@ -622,28 +650,37 @@ def calibrate(measurement, parameters: ParameterSet, free: list[FreeParameter], 
     fit, more = _polish(whole, x, shift, fit, max_evaluations)
     evaluations += more
     mark("noise weighting" if normalise == "noise" else "polish")
+    tracker.begin("valley search")
     fit, more, valley_moves = _valley_search(whole, fit, max_evaluations)
     evaluations += more
     mark("valley search")
+    tracker.begin("uncertainty")
     scales = whole.scales
-
-    scales = whole.scales
-    # the covariance's Jacobian is a central difference over +-1 standard error of each unknown
-    # (from a first one at the fit's small step): an interval needs the cost over its width, and
-    # events crossing sample times make the cost rough at smaller scales, where a trust region
-    # can also stall short of the minimum; Gauss-Newton steps with that Jacobian finish the fit
+    # the covariance's Jacobian is a central difference over the scale of the interval, not at a
+    # point: first over +-1 standard error of each unknown (from a Jacobian at the fit's small
+    # step), with Gauss-Newton steps that finish a fit stalled short of the minimum; then over 4,
+    # 16 times as much while that widens the standard errors by more than a quarter, since events
+    # crossing sample times make the cost rough at small scales, with dips that look like
+    # certainty
     z_hat = fit.x
     r_hat = whole.residuals(z_hat)
     small = DIFF_STEP * np.maximum(1.0, np.abs(z_hat))
-    jacobian = _central_jacobian(whole.residuals, z_hat, whole.lower, whole.upper, small)
-    cov_z, condition = uncertainty.sandwich(jacobian, np.split(whole.residuals(z_hat, smoothed=False), len(names)),
-                                            whole.smooth)
+
+    phase_averaged = whole.with_aperture(APERTURE)
+
+    def covariance(steps):
+        jac = _central_jacobian(phase_averaged.residuals, z_hat, whole.lower, whole.upper, steps)
+        raw = np.split(whole.residuals(z_hat, smoothed=False), len(names))
+        return (jac,) + uncertainty.sandwich(jac, raw, whole.smooth)
+
+    def errors_of(cov):
+        return np.sqrt(np.clip(np.diag(cov), 0.0, None))
+
+    jacobian, cov_z, condition = covariance(small)
     coarse_steps = 0
     for _ in range(COARSE_STEPS + 1):
-        steps = np.maximum(np.sqrt(np.clip(np.diag(cov_z), 0.0, None)), small)
-        jacobian = _central_jacobian(whole.residuals, z_hat, whole.lower, whole.upper, steps)
-        raw = np.split(whole.residuals(z_hat, smoothed=False), len(names))
-        cov_z, condition = uncertainty.sandwich(jacobian, raw, whole.smooth)
+        scale = np.maximum(errors_of(cov_z), small)
+        jacobian, cov_z, condition = covariance(scale)
         if coarse_steps == COARSE_STEPS:
             break
         step = np.linalg.lstsq(jacobian, -r_hat, rcond=None)[0]
@@ -653,6 +690,14 @@ def calibrate(measurement, parameters: ParameterSet, free: list[FreeParameter], 
             break
         z_hat, r_hat = trial, r_trial
         coarse_steps += 1
+    widened = 0
+    for _ in range(WIDER_SCALES):
+        scale = 4.0 * scale
+        wider = covariance(scale)
+        if not np.max(errors_of(wider[1]) / np.maximum(errors_of(cov_z), 1e-300)) > WIDER_BY:
+            break
+        jacobian, cov_z, condition = wider
+        widened += 1
     m, p = r_hat.size, z_hat.size
     cov = cov_z * np.outer(whole.scale, whole.scale)
     se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
@@ -679,6 +724,7 @@ def calibrate(measurement, parameters: ParameterSet, free: list[FreeParameter], 
                   "simulations_by_stage": spent, "global_points": starts, "global_failed": failed,
                   "global_record_s": float(first.m.time[-1] - first.m.time[0]),
                   "coarse_steps": coarse_steps, "valley_moves": valley_moves,
+                  "jacobian_scale_widened": widened,
                   "global_best_costs": global_costs[:LOCAL_STARTS], "local_starts": min(LOCAL_STARTS, len(candidates)),
                   "stages": stages, "residuals": m, "fitted": p, "cost_start": cost_start,
                   "time_offset_start_s": shift0 if offset is None else float(offset),

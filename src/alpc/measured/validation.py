@@ -180,10 +180,17 @@ def align_record(measurement, result, sensors, names, event_signal, max_offset: 
     return chosen, warnings, check
 
 
-def validate(measurement, parameters, sensor: SensorModel | None = None, align: str = "xcorr",
-             offset: float | None = None, max_offset: float = 2.0, names=None) -> Comparison:
-    """Simulate ``parameters`` over the record of ``measurement`` and :func:`compare` them."""
+def validation_scenario(measurement, offset: float | None = None, max_offset: float = 2.0):
+    """The scenario :func:`validate` simulates: the record, and ``max_offset`` either side of it
+    when the offset is searched."""
     centre = float(measurement.time[0]) if offset is None else float(offset)
-    scenario = simulation_scenario(measurement, 0.0 if offset is not None else max_offset, centre)
-    result = _simulation.simulate(parameters, scenario)
+    return simulation_scenario(measurement, 0.0 if offset is not None else max_offset, centre)
+
+
+def validate(measurement, parameters, sensor: SensorModel | None = None, align: str = "xcorr",
+             offset: float | None = None, max_offset: float = 2.0, names=None, on_progress=None) -> Comparison:
+    """Simulate ``parameters`` over the record of ``measurement`` and :func:`compare` them;
+    ``on_progress(t)``: the simulation's progress hook (simulated time [s])."""
+    result = _simulation.simulate(parameters, validation_scenario(measurement, offset, max_offset),
+                                  on_progress=on_progress)
     return compare(measurement, result, sensor, align, offset, max_offset, names)
