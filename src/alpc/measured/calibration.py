@@ -16,9 +16,9 @@ The stages (counted in simulations, ``statistics["simulations_by_stage"]``):
 3. **noise weighting**: the whole record fitted again with each signal divided by its noise level;
 4. **valley search**: along the least determined direction (two parameters that trade off
    make a long narrow valley in which a trust region stalls);
-5. **uncertainty**: a sandwich covariance from a Jacobian over +-1 standard error
-   (:mod:`alpc.measured.uncertainty`), the check of the residual against the noise, Student t
-   intervals.
+5. **uncertainty**: a sandwich covariance from a Jacobian of the phase-averaged readings over
+   +-1 standard error (:mod:`alpc.measured.uncertainty`), the check of the residual against the
+   noise, Student t intervals.
 
 The time offset between the record and the simulation is fitted alongside (a nuisance
 parameter) unless it is given, among the physical lags only: the record's start +- max_offset,
@@ -656,12 +656,16 @@ def calibrate(measurement, parameters: ParameterSet, free: list[FreeParameter], 
     mark("valley search")
     tracker.begin("uncertainty")
     scales = whole.scales
-    # the covariance's Jacobian is a central difference over the scale of the interval, not at a
-    # point: first over +-1 standard error of each unknown (from a Jacobian at the fit's small
-    # step), with Gauss-Newton steps that finish a fit stalled short of the minimum; then over 4,
-    # 16 times as much while that widens the standard errors by more than a quarter, since events
-    # crossing sample times make the cost rough at small scales, with dips that look like
-    # certainty
+    # the covariance's Jacobian is that of the phase-averaged readings (the aperture of the
+    # search): read at an instant, a sample that falls on a steep edge (a stroke end) makes the
+    # local slope several times the slope over a cycle's phases, a dip that looks like certainty
+    # (a 5 s record: 0.028 N for Coulomb friction at the instant, 0.084 N phase-averaged, where
+    # its neighbours gave 0.1 N either way). It is a central difference over the interval's
+    # scale: first +-1 standard error of each unknown (from a Jacobian at the fit's small step),
+    # with Gauss-Newton steps that finish a fit stalled short of the minimum; then 4, 16 times as
+    # much while that widens a standard error by more than a quarter. The estimate itself stays
+    # the fit at the instant: phase-averaged, the fit smears a 1 ms pressure edge over a sampling
+    # step and moved Coulomb friction 0.8 % (2.6 standard errors) on the 15 s recovery record
     z_hat = fit.x
     r_hat = whole.residuals(z_hat)
     small = DIFF_STEP * np.maximum(1.0, np.abs(z_hat))

@@ -19,9 +19,10 @@ worse than the noise explains: a local minimum, a wrong sensor model, or somethi
 lacks; the intervals then understate the uncertainty. The limit is not 1 plus a sampling
 tolerance because sensors are not white: an encoder's count error alternates from sample to
 sample (its ratio comes out about 0.8), and a rounded reading repeats its error while the
-signal changes slowly. Records made by the model itself with the true parameters gave reduced
-chi^2 from 0.8 to 1.15 (tests/integration/test_calibration.py and the coverage study of
-docs/validation_and_calibration.md); fits stopped short of the minimum, from 1.8 to 7.
+signal changes slowly. Records made by the model itself and fitted to their truth gave reduced
+chi^2 from 0.88 to 1.33 (tests/integration/test_calibration.py and the coverage study of
+docs/validation_and_calibration.md); a model without the truth (Coulomb friction held 40 N off),
+6.85.
 
 **Covariance.** The sandwich cov = A^-1 B A^-1 with A = J^T J (J the Jacobian of the smoothed
 residuals) and B the Newey-West estimate of the scores' covariance: with g_i the i-th row of
