@@ -1,6 +1,6 @@
 """Calibrate model parameters to measured signals: a global search, then weighted least squares.
 
-Residuals are (simulated reading - measured sample) / (scale of the signal * sqrt(samples)),
+Residuals are (simulated reading - recorded sample) / (scale of the signal * sqrt(samples)),
 both sides smoothed by the same Gaussian (``smoothing``, 20 ms), so each signal weighs by its
 relative misfit whatever its unit and sampling. The scale is each signal's noise level in the
 final fit (``normalise="noise"``, maximum likelihood for white Gaussian noise: the level given,
