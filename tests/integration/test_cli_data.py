@@ -19,9 +19,11 @@ DATA = str(synthetic_data_path())
 SENSORS = ["--encoder-pulses", "60", "--encoder-gate", "10ms", "--flow-lag", "50ms"]
 
 
-def test_validate_on_the_shipped_record(tmp_path, capsys):
+def test_validate_on_the_shipped_record(tmp_path, capsys, monkeypatch):
     """Oracle: the file contract; the paper-experiment set (damping 0.008, not the record's 0.0095)
-    runs faster than the synthetic rig, so its mean speed is higher (as in the paper's Figure 6)."""
+    runs faster than the synthetic rig, so its mean speed is higher (as in the paper's Figure 6).
+    No progress on stderr, which is no terminal here."""
+    monkeypatch.delenv("ALPC_PROGRESS", raising=False)
     out = tmp_path / "val"
     assert cli.main(["validate", "--data", DATA, *SENSORS, "--out", str(out)]) == 0
     files = {p.name for p in out.iterdir()}
