@@ -313,3 +313,13 @@ def test_performance_tests(tmp_path, capsys, monkeypatch):
     assert trace_lost_time(steeper.t, steeper["vehicle_speed"], steeper["reference_speed"]) is not None
     assert results["steeper_grade"] - s["gradeability"] <= 0.25 + 1e-9
     assert 5.0 < s["gradeability"] < 30.0 and s["acceleration_time_50"] < 20.0
+
+
+def test_the_console_counts_its_cycles_in_words(tmp_path, capsys):
+    """Oracle: English number agreement on the line after ``alpc drive``'s header: one whole cycle
+    is "1 cycle of", two are "2 cycles of"."""
+    for repeat, words in (("1", "(1 cycle of constant 30km/h 20s"), ("2", "(2 cycles of constant 30km/h 20s")):
+        assert cli.main(["drive", "--cycle", "constant:30km/h:20s", "--repeat", repeat, "--out",
+                         str(tmp_path / repeat), "--no-plot"]) == 0
+        out = capsys.readouterr().out
+        assert words in out, out

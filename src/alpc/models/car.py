@@ -241,7 +241,9 @@ def console(summary: dict) -> list[str]:
     def g(value, spec):
         return "-" if value is None else format(value, spec)
 
-    lines = [f"  {max(s['distance_driven'], 0.0):.3f} km in {s['duration']:.0f} s ({s['cycles_completed']:.3g} cycles of "
+    cycles = s["cycles_completed"]
+    lines = [f"  {max(s['distance_driven'], 0.0):.3f} km in {s['duration']:.0f} s ({cycles:.3g} "
+             f"cycle{'' if cycles == 1 else 's'} of "
              f"{s['cycle']}, end: {s['end_reason']}{END_WORDS.get(s['end_reason'], '')})"]
     if s["range"] is not None:
         lines.append(f"  range {s['range']:.2f} km")
