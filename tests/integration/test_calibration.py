@@ -280,17 +280,16 @@ def test_a_sample_on_a_steep_edge_does_not_shrink_the_interval():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 20 item 1 not met: 17 of 20 95 % intervals hold the truth (85 %)")
 def test_intervals_hold_the_truth_at_the_nominal_rate():
     """Oracle: 20 records made by the model with known Coulomb friction (drawn log-uniformly
     within a factor 1.35 of the set's 100 N, so the start is up to 26 % off) and the issue's
     sensors (issue_record: 2 % white noise on the flow, the speed rounded to 5 r/min), each
     calibrated from the set's value with the global stage. Their 95 % intervals must hold the
     truth at the nominal rate, at least 18 of 20 (90 %, the issue's bar), every estimate within
-    5 %. Observed: 17 of 20 (the misses 2.1-2.6 standard errors out; the root mean square of
-    (estimate - truth) / standard error 1.16 where it should be 1), estimates within 0.35 %,
-    2027 simulations. It fails, so it is marked: strict, so that it fails again once the
-    intervals reach the rate (docs/validation_and_calibration.md, section 3.5)."""
+    5 %. Observed: 18 of 20 with the scores' lags chosen by Andrews' rule (17 with the fixed
+    Newey-West rule); the root mean square of (estimate - truth) / standard error 1.11 where it
+    should be 1, the misses at most 2.6 standard errors out; 1921 simulations
+    (docs/validation_and_calibration.md, section 3.5)."""
     inside, total, simulations, worst = _coverage(20, 5.0, ["friction.coulomb"], 1.35, seed=2024)
     assert total == 20 and inside >= 18, (inside, total)
     assert worst < 0.05

@@ -56,6 +56,29 @@ def newey_west_lag(samples: int) -> int:
     return int(math.floor(4.0 * (samples / 100.0) ** (2.0 / 9.0)))
 
 
+def andrews_lag(scores: np.ndarray) -> int:
+    """Andrews' (1991) automatic bandwidth for Bartlett weights, from an AR(1) fitted to each
+    score column: alpha = sum 4 rho^2 s^4 / ((1 - rho)^6 (1 + rho)^2) / sum s^4 / (1 - rho)^4,
+    lag = floor(1.1447 (alpha N)^(1/3)), with rho each column's lag-one autocorrelation and s^2
+    its innovation variance. A fixed rule in N alone keeps a few lags whatever the residual does;
+    a rounded reading repeats its error for as long as the signal stays within one step, and
+    scores correlated that long need as many lags (kept to at most a quarter of the samples)."""
+    n = scores.shape[0]
+    top = bottom = 0.0
+    for col in scores.T:
+        a, b = col[:-1], col[1:]
+        denominator = float(a @ a)
+        if n < 3 or denominator <= 0.0:
+            continue
+        rho = min(max(float(a @ b) / denominator, -0.97), 0.97)
+        s2 = float(np.mean((b - rho * a) ** 2))
+        top += 4.0 * rho ** 2 * s2 ** 2 / ((1.0 - rho) ** 6 * (1.0 + rho) ** 2)
+        bottom += s2 ** 2 / (1.0 - rho) ** 4
+    if bottom <= 0.0:
+        return 0
+    return int(min(math.floor(1.1447 * (top / bottom * n) ** (1.0 / 3.0)), n // 4))
+
+
 def fit_check(errors: dict, levels: dict, given, fitted: int) -> dict:
     """The final residual against the noise level.
 
@@ -107,7 +130,7 @@ def sandwich(jacobian: np.ndarray, raw_parts: list, smooth, lags: int | None = N
     correction = m / (m - p)  # the degrees of freedom the fit took
     for block, raw in zip(blocks, raw_parts):
         scores = np.column_stack([smooth(col) for col in block.T]) * np.asarray(raw, dtype=float)[:, None]
-        lag = newey_west_lag(raw.size) if lags is None else lags
+        lag = max(newey_west_lag(raw.size), andrews_lag(scores)) if lags is None else lags
         for k in range(lag + 1):
             weight = 1.0 - k / (lag + 1.0)
             cross = scores[: scores.shape[0] - k].T @ scores[k:]
