@@ -1,0 +1,141 @@
+"""The mean-value convertor (docs/theory/mean_value.md): in place of the convertor's
+``system.evaluate`` in the car, the cycle-averaged delivered oil flow and air mass flow from the
+map (:mod:`alpc.models.mean_value_map`) at the supply-line and delivery-line pressures, with the
+delivery line, accumulator, relief and make-up valves and the motor's law of ``system.evaluate``.
+
+The piston, its air chambers and its oil chambers are not integrated: their states hold their
+initial values (derivatives zero), so the valve never reverses and there is no pulsation.
+"""
+import math
+
+from numba import njit
+
+from alpc.model import layout as L
+from alpc.model.system import _accumulator, _oil_bulk_modulus
+from alpc.physics.friction import stribeck_tanh_friction
+from alpc.physics.hydraulics import check_valve_flow
+from alpc.physics.smooth import softplus
+
+
+@njit(cache=True)
+def _row_value(table, row, s, grid, ns):
+    """The row's value at normalised delivery pressure ``s`` (linear between columns, the first
+    column below, zero above the stall)."""
+    if s >= grid[ns - 1]:
+        return 0.0
+    if s <= grid[0]:
+        return table[row * ns]
+    lo, hi = 0, ns - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if grid[mid] <= s:
+            lo = mid
+        else:
+            hi = mid
+    w = (s - grid[lo]) / (grid[hi] - grid[lo])
+    return table[row * ns + lo] + w * (table[row * ns + hi] - table[row * ns + lo])
+
+
+@njit(cache=True)
+def map_lookup(p_supply, p_delivery, M):
+    """(delivered oil flow [m^3/s], air mass flow [kg/s] at the map's supply temperature: the flow
+    times the air per oil volume) at supply
+    pressure ``p_supply`` and delivery pressure ``p_delivery`` [Pa gauge], from the packed map
+    ``M`` (ConvertorMap.packed): the stall pressure linear between the bracketing rows in supply
+    pressure, both rows read at s = p_u / p_u,stall and blended with the same weight; zero below
+    the first (zero-flow) row, the last row above."""
+    nr, ns = int(M[0]), int(M[1])
+    rows = M[3:3 + nr]
+    stall = M[3 + nr:3 + 2 * nr]
+    grid = M[3 + 2 * nr:3 + 2 * nr + ns]
+    flow = M[3 + 2 * nr + ns:3 + 2 * nr + ns + nr * ns]
+    air = M[3 + 2 * nr + ns + nr * ns:3 + 2 * nr + ns + 2 * nr * ns]
+    if p_supply <= rows[0]:
+        return 0.0, 0.0
+    if p_supply >= rows[nr - 1]:
+        lo, hi, w = nr - 1, nr - 1, 0.0
+    else:
+        lo = 0
+        while rows[lo + 1] < p_supply:
+            lo += 1
+        hi = lo + 1
+        w = (p_supply - rows[lo]) / (rows[hi] - rows[lo])
+    p_stall = (1.0 - w) * stall[lo] + w * stall[hi]
+    if p_stall <= 0.0:
+        return 0.0, 0.0
+    s = p_delivery / p_stall
+    q = (1.0 - w) * _row_value(flow, lo, s, grid, ns) + w * _row_value(flow, hi, s, grid, ns)
+    if s >= grid[ns - 1]:
+        return 0.0, 0.0
+    s_air = max(s, grid[0])  # the air per oil volume at the stall column (not zeroed there)
+    ratio = (1.0 - w) * _row_value(air, lo, s_air, grid, ns) + w * _row_value(air, hi, s_air, grid, ns)
+    m = q * ratio
+    return q, m
+
+
+@njit(cache=True)
+def evaluate_mean_value(t, y, P, dy, qd, sig, M):
+    """``system.evaluate``'s contract (the same slots filled) for the mean-value convertor with the
+    packed map ``M``. Returns 0, or 1 outside the model's domain."""
+    p_atm = P[L.K_P_ATM]
+    pu, w, p_supply = y[L.PU], y[L.W], y[L.PS]
+    if p_supply <= 0.0:
+        return 1
+    for i in range(dy.shape[0]):
+        dy[i] = 0.0
+    for i in range(qd.shape[0]):
+        qd[i] = 0.0
+    for i in range(sig.shape[0]):
+        sig[i] = 0.0
+    T_s, R = P[L.K_T_S], P[L.K_R]
+    delivery, q_air = map_lookup(p_supply - p_atm, pu, M)
+    q_air *= M[2] / T_s  # the air per stroke goes as its density at the supply: p_s / (R T_s)
+
+    # --- HP line, relief, make-up, accumulator, motor: system.evaluate's (docs/theory/line_and_accumulator.md#hp-node)
+    D_m = P[L.K_D_M]
+    leak_m = (P[L.K_C_IM] + P[L.K_C_EM]) * pu
+    q_motor = D_m * w + leak_m
+    q_rv = P[L.K_RV_ON] * P[L.K_K_RV] * softplus(pu - P[L.K_P_RV], P[L.K_EPS_RV])
+    q_mk = 0.0
+    if P[L.K_MK_ON] > 0.5:
+        q_mk = check_valve_flow(-pu, P[L.K_A_MK], P[L.K_P_CR_S], P[L.K_C_D], P[L.K_RHO], P[L.K_DP_OPEN],
+                                P[L.K_DP_LAM], P[L.K_LEAK_FRAC])
+    p_gas = _accumulator(y[L.VACC], P) if P[L.K_ACC_ON] > 0.5 else 0.0
+    q_acc = P[L.K_ACC_ON] * P[L.K_G_A] * (pu - p_gas)
+    dy[L.PU] = _oil_bulk_modulus(pu, P) / P[L.K_V_U] * (delivery + q_mk - q_motor - q_rv - q_acc)
+    dy[L.VACC] = q_acc
+    T_fm = stribeck_tanh_friction(w, P[L.K_T_SM], P[L.K_T_CM], 0.0, P[L.K_W_S], P[L.K_W_C])
+    torque = D_m * pu
+    dy[L.W] = (torque - T_fm) / P[L.K_J]  # replaced by the car's vehicle equation
+    dy[L.TH] = w
+    dy[L.PS] = -R * T_s / P[L.K_V_SUP] * q_air  # the car adds the regulator's inflow
+
+    qd[L.Q_SUPPLIED_AIR_MASS] = q_air
+    qd[L.Q_EXHAUSTED_AIR_MASS] = q_air  # on average the chambers give back what they take
+    qd[L.Q_DELIVERED_OIL_VOLUME] = delivery
+    qd[L.Q_SUCKED_OIL_VOLUME] = delivery
+    qd[L.Q_SWEPT_OIL_VOLUME] = delivery
+    qd[L.Q_MOTOR_OIL_VOLUME] = q_motor
+    qd[L.Q_MOTOR_LEAKAGE_VOLUME] = leak_m
+    qd[L.Q_RELIEF_OIL_VOLUME] = q_rv
+    qd[L.Q_MAKEUP_OIL_VOLUME] = q_mk
+    qd[L.Q_HYDRAULIC_WORK] = torque * w
+    qd[L.Q_SHAFT_WORK] = (torque - T_fm) * w
+
+    sig[L.O_AIR_MASS_1] = y[L.P1] * (P[L.K_V_P0] + P[L.K_A_P1] * y[L.X]) / (R * y[L.T1])
+    sig[L.O_AIR_MASS_2] = y[L.P2] * (P[L.K_V_P0] + P[L.K_A_P2] * (P[L.K_L] - y[L.X])) / (R * y[L.T2])
+    sig[L.O_SUPPLY_MASS_FLOW] = q_air
+    sig[L.O_EXHAUST_MASS_FLOW] = q_air
+    sig[L.O_DELIVERY_FLOW] = delivery
+    sig[L.O_RELIEF_FLOW] = q_rv
+    sig[L.O_MAKEUP_FLOW] = q_mk
+    sig[L.O_ACCUMULATOR_FLOW] = q_acc
+    sig[L.O_ACCUMULATOR_GAS_PRESSURE] = p_gas
+    sig[L.O_MOTOR_FLOW] = q_motor
+    sig[L.O_MOTOR_LEAKAGE_FLOW] = leak_m
+    sig[L.O_OUTPUT_TORQUE] = torque
+    sig[L.O_SHAFT_TORQUE] = torque - T_fm
+    sig[L.O_SWEPT_FLOW] = delivery
+    if math.isnan(delivery):
+        return 1
+    return 0

@@ -1,0 +1,81 @@
+"""The mean-value convertor's map (docs/theory/mean_value.md#the-map): built from detailed runs
+of alpc's convertor, kept in alpc's cache under a key of everything that decides it."""
+import numpy as np
+import pytest
+
+from alpc.models import mean_value_map as M
+from alpc.model.mean_value_system import map_lookup
+from alpc.parameters import load_parameter_set
+
+
+@pytest.fixture(scope="module")
+def car():
+    return load_parameter_set("city-car")
+
+
+@pytest.fixture(scope="module")
+def table(car):
+    return M.convertor_map(car)
+
+
+def test_map_costs_one_detailed_run_per_point(table):
+    """Oracle: the recipe: one detailed convertor run per (supply pressure, speed) point, and a
+    zero-flow row below the first supply pressure."""
+    assert table.detailed_runs == len(M.PRESSURE_FRACTIONS) * len(M.SPEED_FRACTIONS) == 112
+    assert table.provenance["detailed_runs"] == 112
+    assert len(table.rows) == len(M.PRESSURE_FRACTIONS) + 1 and np.all(table.flow[0] == 0.0)
+    assert np.all(np.diff(table.rows) > 0) and np.all(np.diff(table.stall) > 0)
+
+
+@pytest.mark.parametrize("supply, speed", [(0.37e6, 60.0), (0.7e6, 130.0), (0.15e6, 30.0), (0.95e6, 640.0)])
+def test_map_reproduces_detailed_runs_off_its_grid(car, table, supply, speed):
+    """Oracle: a detailed run of the convertor (alpc's own, the map's source) at a supply pressure
+    and a held motor speed between the map's rows and columns. At the flow that run delivered, the
+    map's delivery pressure (what the car's torque is made of) is within 1 % of the stall pressure
+    of the run's, and its air per oil volume within 1 %."""
+    pu, flow, air, _ = M.map_point(car, supply, speed)
+    stall = np.interp(supply, table.rows, table.stall)
+    assert M.delivery_pressure(table, supply, flow) == pytest.approx(pu, abs=0.01 * stall)
+    q, m = map_lookup(supply, pu, table.packed())
+    assert m / q == pytest.approx(air / flow, rel=0.01)
+
+
+def test_map_gives_no_flow_at_and_above_the_stall_nor_below_the_friction(table):
+    """Oracle: statics: at the stall pressure the piston stands (no oil, no air), and a supply
+    pressure that cannot overcome the piston's static friction moves nothing."""
+    packed = table.packed()
+    for row, stall in zip(table.rows[1:], table.stall[1:]):
+        assert map_lookup(row, 1.001 * stall, packed) == (0.0, 0.0)
+        assert map_lookup(row, 0.5 * stall, packed)[0] > 0.0
+    assert map_lookup(0.5 * table.rows[0], 0.0, packed) == (0.0, 0.0)
+
+
+def test_map_is_kept_keyed_and_rebuilt_when_its_parameters_change(car, tmp_path, monkeypatch):
+    """Oracle: the cache's rules (alpc.caches): a map is built once and then read back; a
+    parameter the convertor reads (the stroke) changes its key and rebuilds it, one only the car
+    reads (the tank's volume) does not; a damaged file is rebuilt. Builds are counted (a stand-in
+    builder, so no detailed run is needed here)."""
+    built = []
+
+    def build(pset):
+        built.append(pset["convertor.stroke"])
+        return M.ConvertorMap(np.array([0.0, 1.0]), np.array([0.0, 2.0]), np.array([0.0, 1.0]), np.ones((2, 2)),
+                              np.ones((2, 2)), 293.15, np.zeros((1, 5)), {"key": M.caches.key(M.parts(pset))})
+
+    monkeypatch.setattr(M, "build_map", build)
+    monkeypatch.setattr(M, "cache_places", lambda key: [tmp_path / f"map-{key[:24]}.npz"])
+    monkeypatch.setattr(M, "_memo", {})
+    first = M.convertor_map(car)
+    M._memo.clear()
+    again = M.convertor_map(car)  # from the file
+    assert len(built) == 1 and np.array_equal(again.packed(), first.packed())
+    M._memo.clear()
+    M.convertor_map(car.with_values({"tank.volume": 0.1}, origin="test"))
+    assert len(built) == 1
+    M.convertor_map(car.with_values({"convertor.stroke": 0.4}, origin="test"))
+    assert built[-1] == 0.4 and len(built) == 2
+    M._memo.clear()
+    for path in tmp_path.glob("map-*.npz"):
+        path.write_bytes(path.read_bytes()[:-10])  # cut short
+    M.convertor_map(car)
+    assert len(built) == 3
