@@ -47,3 +47,27 @@ def test_energy_and_inertial_ratings_of_a_scaled_trace():
     r = j2951_ratings(t, 0.9 * ramp, ramp, 500.0, lambda s: 0.0 * s)
     assert r["energy_rating"] == pytest.approx(-19.0, rel=1e-3)
     assert r["inertial_work_rating"] == pytest.approx(-19.0, rel=1e-3)
+
+
+def test_band_and_trace_lost_equal_their_sample_by_sample_definitions():
+    """Oracle: the definitions written as loops over the samples (the band: min/max of v_ref over
+    [t - 1 s, t + 1 s]; lost: the first sample more than 2 s into an unbroken run below the band),
+    on random traces with uneven steps; equal exactly."""
+    from alpc.analysis.trace import BAND_MARGIN, LOST_AFTER, trace_lost_time
+
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        t = np.cumsum(rng.uniform(0.02, 0.6, 400))
+        v_ref = np.abs(np.cumsum(rng.normal(0.0, 0.5, len(t))))
+        v = v_ref + rng.normal(-1.0, 1.5, len(t))
+        lower, upper = tolerance_band(t, v_ref)
+        for k in range(len(t)):
+            inside = v_ref[(t >= t[k] - 1.0 - 1e-9) & (t <= t[k] + 1.0 + 1e-9)]
+            assert lower[k] == max(inside.min() - BAND_MARGIN, 0.0) and upper[k] == inside.max() + BAND_MARGIN
+        below, start, expected = (lower > 0.0) & (v < lower), None, None
+        for k in range(len(t)):
+            start = (t[k] if start is None else start) if below[k] else None
+            if start is not None and t[k] - start > LOST_AFTER:
+                expected = float(t[k])
+                break
+        assert trace_lost_time(t, v, v_ref) == expected

@@ -20,9 +20,31 @@ def tolerance_band(t, v_ref, window: float = BAND_WINDOW, margin: float = BAND_M
     v_ref = np.asarray(v_ref, float)
     lo = np.searchsorted(t, t - window - 1e-9, side="left")
     hi = np.searchsorted(t, t + window + 1e-9, side="right")
-    lower = np.array([v_ref[a:b].min() for a, b in zip(lo, hi)]) - margin
-    upper = np.array([v_ref[a:b].max() for a, b in zip(lo, hi)]) + margin
+    lower = window_extreme(v_ref, lo, hi, np.minimum) - margin
+    upper = window_extreme(v_ref, lo, hi, np.maximum) + margin
     return np.maximum(lower, 0.0), upper
+
+
+def window_extreme(values, lo, hi, op):
+    """``op``'s reduction (np.minimum or np.maximum) of ``values[lo[i]:hi[i]]`` for every i (each
+    window non-empty), exactly, in O(n log w) array operations: a sparse table of the extremes of
+    windows of 2^j samples, each window the union of two overlapping ones of the largest 2^j that
+    fits (a drive has 10^4-10^6 samples; a loop over them was most of a short drive's run time)."""
+    values = np.asarray(values, float)
+    lo, hi = np.asarray(lo, np.int64), np.asarray(hi, np.int64)
+    length = hi - lo
+    if not len(values) or not len(length):
+        return np.empty(len(length))
+    levels = [values]
+    while (2 << (len(levels) - 1)) <= length.max():
+        half = 1 << (len(levels) - 1)
+        levels.append(op(levels[-1][:-half], levels[-1][half:]))
+    k = np.floor(np.log2(length)).astype(np.int64)
+    out = np.empty(len(length))
+    for j in np.unique(k):
+        pick = k == j
+        out[pick] = op(levels[j][lo[pick]], levels[j][hi[pick] - (1 << j)])
+    return out
 
 
 def _below(v, lower):
@@ -53,16 +75,12 @@ def trace_lost_time(t, v, v_ref, hold: float = LOST_AFTER, stalled: bool = False
     below = _below(v, lower)
     if stalled:
         below &= np.asarray(v, float) < STALL_SPEED
-    start = None
-    for k in range(len(t)):
-        if below[k]:
-            if start is None:
-                start = t[k]
-            if t[k] - start > hold:
-                return float(t[k])
-        else:
-            start = None
-    return None
+    if not below.any():
+        return None
+    starts = below & ~np.concatenate(([False], below[:-1]))  # the first sample of each run below
+    run_start = t[np.maximum.accumulate(np.where(starts, np.arange(len(t)), 0))]
+    hits = np.nonzero(below & (t - run_start > hold))[0]
+    return float(t[hits[0]]) if len(hits) else None
 
 
 def _tractive_energy(t, v, m_eq, road_load):
