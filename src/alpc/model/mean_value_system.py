@@ -18,13 +18,25 @@ from alpc.physics.smooth import softplus
 
 
 @njit(cache=True)
-def _row_value(table, row, s, grid, ns):
-    """The row's value at normalised delivery pressure ``s`` (linear between columns, the first
-    column below, zero above the stall)."""
+def _hermite(x0, x1, y0, y1, d0, d1, x):
+    """The cubic through (x0, y0) and (x1, y1) with slopes d0 and d1, at x."""
+    h = x1 - x0
+    t = (x - x0) / h
+    t2 = t * t
+    t3 = t2 * t
+    return (2.0 * t3 - 3.0 * t2 + 1.0) * y0 + (t3 - 2.0 * t2 + t) * h * d0 + (3.0 * t2 - 2.0 * t3) * y1 \
+        + (t3 - t2) * h * d1
+
+
+@njit(cache=True)
+def _row_value(table, slopes, row, s, grid, ns):
+    """The row's value at normalised delivery pressure ``s``: the shape-preserving cubic between
+    columns, the first column's value below, the last's above."""
+    base = row * ns
     if s >= grid[ns - 1]:
-        return 0.0
+        return table[base + ns - 1]
     if s <= grid[0]:
-        return table[row * ns]
+        return table[base]
     lo, hi = 0, ns - 1
     while hi - lo > 1:
         mid = (lo + hi) // 2
@@ -32,45 +44,73 @@ def _row_value(table, row, s, grid, ns):
             lo = mid
         else:
             hi = mid
-    w = (s - grid[lo]) / (grid[hi] - grid[lo])
-    return table[row * ns + lo] + w * (table[row * ns + hi] - table[row * ns + lo])
+    return _hermite(grid[lo], grid[hi], table[base + lo], table[base + hi], slopes[base + lo], slopes[base + hi], s)
+
+
+@njit(cache=True)
+def _secant_mean(x0, x1, x2, y0, y1, y2):
+    """The shape-preserving slope at x1 from its neighbours (``_row_value``'s rule across rows)."""
+    d0, d1 = (y1 - y0) / (x1 - x0), (y2 - y1) / (x2 - x1)
+    if d0 * d1 <= 0.0:
+        return 0.0
+    h0, h1 = x1 - x0, x2 - x1
+    w1, w2 = 2.0 * h1 + h0, h1 + 2.0 * h0
+    return (w1 + w2) / (w1 / d0 + w2 / d1)
+
+
+@njit(cache=True)
+def _across_rows(table, slopes, rows, nr, lo, s, grid, ns, p):
+    """The table at supply pressure ``p`` between rows lo and lo + 1, each row read at ``s``: the
+    shape-preserving cubic across the rows (slopes from the neighbouring rows), so the map's slope
+    in supply pressure is continuous too."""
+    hi = lo + 1
+    y_lo = _row_value(table, slopes, lo, s, grid, ns)
+    y_hi = _row_value(table, slopes, hi, s, grid, ns)
+    secant = (y_hi - y_lo) / (rows[hi] - rows[lo])
+    if lo > 0:
+        d_lo = _secant_mean(rows[lo - 1], rows[lo], rows[hi], _row_value(table, slopes, lo - 1, s, grid, ns), y_lo,
+                            y_hi)
+    else:
+        d_lo = secant
+    if hi < nr - 1:
+        d_hi = _secant_mean(rows[lo], rows[hi], rows[hi + 1], y_lo, y_hi,
+                            _row_value(table, slopes, hi + 1, s, grid, ns))
+    else:
+        d_hi = secant
+    return _hermite(rows[lo], rows[hi], y_lo, y_hi, d_lo, d_hi, p)
 
 
 @njit(cache=True)
 def map_lookup(p_supply, p_delivery, M):
     """(delivered oil flow [m^3/s], air mass flow [kg/s] at the map's supply temperature: the flow
-    times the air per oil volume) at supply
-    pressure ``p_supply`` and delivery pressure ``p_delivery`` [Pa gauge], from the packed map
-    ``M`` (ConvertorMap.packed): the stall pressure linear between the bracketing rows in supply
-    pressure, both rows read at s = p_u / p_u,stall and blended with the same weight; zero below
-    the first (zero-flow) row, the last row above."""
+    times the air per oil volume) at supply pressure ``p_supply`` and delivery pressure
+    ``p_delivery`` [Pa gauge], from the packed map ``M`` (ConvertorMap.packed): the stall pressure
+    linear between the bracketing rows in supply pressure, the rows read at s = p_u / p_u,stall
+    and joined by a shape-preserving cubic in supply pressure; zero below the first (zero-flow)
+    row, the last row above."""
     nr, ns = int(M[0]), int(M[1])
     rows = M[3:3 + nr]
     stall = M[3 + nr:3 + 2 * nr]
     grid = M[3 + 2 * nr:3 + 2 * nr + ns]
-    flow = M[3 + 2 * nr + ns:3 + 2 * nr + ns + nr * ns]
-    air = M[3 + 2 * nr + ns + nr * ns:3 + 2 * nr + ns + 2 * nr * ns]
+    o = 3 + 2 * nr + ns
+    n = nr * ns
+    flow, air, d_flow, d_air = M[o:o + n], M[o + n:o + 2 * n], M[o + 2 * n:o + 3 * n], M[o + 3 * n:o + 4 * n]
     if p_supply <= rows[0]:
         return 0.0, 0.0
     if p_supply >= rows[nr - 1]:
-        lo, hi, w = nr - 1, nr - 1, 0.0
-    else:
-        lo = 0
-        while rows[lo + 1] < p_supply:
-            lo += 1
-        hi = lo + 1
-        w = (p_supply - rows[lo]) / (rows[hi] - rows[lo])
-    p_stall = (1.0 - w) * stall[lo] + w * stall[hi]
-    if p_stall <= 0.0:
-        return 0.0, 0.0
-    s = p_delivery / p_stall
-    q = (1.0 - w) * _row_value(flow, lo, s, grid, ns) + w * _row_value(flow, hi, s, grid, ns)
+        s = p_delivery / stall[nr - 1]
+        q = _row_value(flow, d_flow, nr - 1, s, grid, ns)
+        return q, q * _row_value(air, d_air, nr - 1, max(s, grid[0]), grid, ns)
+    lo = 0
+    while rows[lo + 1] < p_supply:
+        lo += 1
+    w = (p_supply - rows[lo]) / (rows[lo + 1] - rows[lo])
+    s = p_delivery / ((1.0 - w) * stall[lo] + w * stall[lo + 1])
     if s >= grid[ns - 1]:
         return 0.0, 0.0
-    s_air = max(s, grid[0])  # the air per oil volume at the stall column (not zeroed there)
-    ratio = (1.0 - w) * _row_value(air, lo, s_air, grid, ns) + w * _row_value(air, hi, s_air, grid, ns)
-    m = q * ratio
-    return q, m
+    q = max(0.0, _across_rows(flow, d_flow, rows, nr, lo, s, grid, ns, p_supply))
+    ratio = _across_rows(air, d_air, rows, nr, lo, s, grid, ns, p_supply)
+    return q, q * ratio
 
 
 @njit(cache=True)

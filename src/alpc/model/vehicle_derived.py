@@ -58,9 +58,12 @@ def tank_diameter(pset) -> float:
     return (4.0 * pset["tank.volume"] / (3.0 * math.pi)) ** (1.0 / 3.0)
 
 
-def pack_vehicle(pset, cycle_time, cycle_speed, drive_on: bool = True, cycle_grade=None) -> np.ndarray:
+def pack_vehicle(pset, cycle_time, cycle_speed, drive_on: bool = True, cycle_grade=None,
+                 convertor_map=None) -> np.ndarray:
     """The whole buffer (vehicle_layout) for ``pset`` on the cycle (time [s], speed [m/s], grade
-    angle [rad] or None for a flat cycle)."""
+    angle [rad] or None for a flat cycle); with ``convertor_map`` (a packed
+    :class:`~alpc.models.mean_value_map.ConvertorMap`) the mean-value convertor, its map after the
+    cycle."""
     conv = pack(pset)
     conv[L.K_REG_ON] = 1.0
     conv[L.K_S_REG] = 0.0  # the tank regulator (below) feeds the line instead
@@ -90,15 +93,19 @@ def pack_vehicle(pset, cycle_time, cycle_speed, drive_on: bool = True, cycle_gra
         n_r=pset["regeneration.polytropic_exponent"], dp_rv=pset["regeneration.valve_pressure_drop"],
         p_band_r=REGEN_PRESSURE_BAND, v_regen=REGEN_MIN_SPEED, V_r_min=REGEN_EMPTY_VOLUME,
         n_cycle=float(len(cycle_time)),
+        n_map=0.0 if convertor_map is None else float(len(convertor_map)),
     )
     t = np.asarray(cycle_time, float)
     v = np.asarray(cycle_speed, float)
     a = np.gradient(v, t) if len(t) > 2 else np.zeros_like(v)
     grade = np.zeros_like(t) if cycle_grade is None else np.asarray(cycle_grade, float)
-    buffer = np.zeros(V.CYCLE_OFFSET + V.CYCLE_ARRAYS * len(t))
+    start = V.CYCLE_OFFSET + V.CYCLE_ARRAYS * len(t)
+    buffer = np.zeros(start + (0 if convertor_map is None else len(convertor_map)))
     buffer[:L.N_PARAMS] = conv
     buffer[L.N_PARAMS:V.N_PARAMS] = [car[name] for name in V.CAR_PARAMETERS]
-    buffer[V.CYCLE_OFFSET:] = np.concatenate([t, v, a, grade])
+    buffer[V.CYCLE_OFFSET:start] = np.concatenate([t, v, a, grade])
+    if convertor_map is not None:
+        buffer[start:] = convertor_map
     return buffer
 
 

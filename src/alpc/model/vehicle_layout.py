@@ -4,7 +4,8 @@ convertor's ``evaluate`` works on its slice of every array and nobody renumbers 
 
 Integrated vector: [convertor states | car states | convertor quadratures | car quadratures].
 Buffer (CVODE user data): [convertor parameters | car parameters | convertor signals | car signals |
-cycle time samples | cycle speed samples | cycle acceleration samples | cycle grade samples].
+cycle time samples | cycle speed samples | cycle acceleration samples | cycle grade samples |
+the mean-value convertor's map (K_N_MAP numbers; none for the detailed convertor)].
 """
 from __future__ import annotations
 
@@ -80,7 +81,7 @@ CAR_PARAMETERS = (
     "isenthalpic", "eps_hx", "wall_lumped", "C_wall", "D_t", "A_t", "f_in", "f_out",
     "loss_md", "slip_m", "visc_m", "coul_m", "mu_oil",
     "regen_on", "p_r0", "V_r0", "p_r_max", "n_r", "dp_rv", "p_band_r", "v_regen", "V_r_min",
-    "n_cycle",
+    "n_cycle", "n_map",
 )
 N_CAR_PARAMS = len(CAR_PARAMETERS)
 N_PARAMS = L.N_PARAMS + N_CAR_PARAMS
@@ -136,6 +137,7 @@ K_P_BAND_R = 129
 K_V_REGEN = 130
 K_V_R_MIN = 131
 K_N_CYCLE = 132
+K_N_MAP = 133  # length of the mean-value convertor's map after the cycle arrays (0: the detailed convertor)
 Q_TANK_EXERGY_USED = 19
 Q_TANK_HEAT = 20
 Q_CONVERTOR_AIR_EXERGY = 21

@@ -18,6 +18,7 @@ from numba import njit
 
 from alpc.model import layout as L
 from alpc.model import vehicle_layout as V
+from alpc.model.mean_value_system import evaluate_mean_value
 from alpc.model.system import _oil_bulk_modulus, evaluate, switch_function
 from alpc.physics.gas import restriction_mass_flow
 from alpc.physics.motor_losses import motor_losses
@@ -128,7 +129,13 @@ def evaluate_vehicle(t, y, B, dy, qd):
         T_out = P[L.K_T_S]
     T_s = P[L.K_T_S]
 
-    flag = evaluate(t, y, P[:L.N_PARAMS], dy[:L.N_STATES], qd[:L.N_QUAD], sig[:L.N_SIGNALS])
+    n_map = int(P[V.K_N_MAP])
+    if n_map > 0:  # the mean-value convertor (docs/theory/mean_value.md), its map after the cycle
+        start = V.CYCLE_ARRAYS * int(P[V.K_N_CYCLE])
+        flag = evaluate_mean_value(t, y, P[:L.N_PARAMS], dy[:L.N_STATES], qd[:L.N_QUAD], sig[:L.N_SIGNALS],
+                                   cycle[start:start + n_map])
+    else:
+        flag = evaluate(t, y, P[:L.N_PARAMS], dy[:L.N_STATES], qd[:L.N_QUAD], sig[:L.N_SIGNALS])
     if flag != 0:
         return flag
     i_g, r_w, eta = P[V.K_I_G], P[V.K_R_W], P[V.K_ETA_G]

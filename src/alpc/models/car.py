@@ -2,6 +2,12 @@
 a real-gas tank through a regulator that a driver sets, driving the wheels through the motor and
 a gearbox (docs/theory/vehicle.md).
 
+Its convertor is the detailed one or, with ``convertor.fidelity = "mean_value"``, the
+cycle-averaged one (docs/theory/mean_value.md). One declaration serves both: the fidelity is a
+parameter of the car, read when its buffer is packed, and the mean-value car keeps the detailed
+car's arrays (the convertor's piston and chamber states held at their start), so every signal,
+metric, figure, study and optimisation of a car runs either fidelity by name, unchanged.
+
 Its scenario (:class:`DriveScenario`) is a drive cycle driven a number of times or until the car
 cannot go on (a range run); its summary the distance, air, energy accounts and trace metrics of
 :mod:`alpc.analysis.drive`; its figures those of :mod:`alpc.plotting.drive`.
@@ -191,10 +197,19 @@ def plan(scenario: DriveScenario, pset) -> RunPlan:
 
 
 def pack(pset, scenario: DriveScenario) -> np.ndarray:
+    """The car's buffer; with ``convertor.fidelity = "mean_value"`` the convertor's map goes with
+    it (:func:`alpc.models.mean_value_map.convertor_map`: from the cache, or built once from
+    detailed runs), and the mean-value convertor stands in for the detailed one."""
     from alpc.model.vehicle_derived import pack_vehicle
 
     cycle = scenario.loaded_cycle
-    return pack_vehicle(pset, cycle.time, cycle.speed, drive_on=scenario.drive_on, cycle_grade=cycle.grade)
+    table = None
+    if pset["convertor.fidelity"] == "mean_value":
+        from alpc.models.mean_value_map import convertor_map
+
+        table = convertor_map(pset).packed()
+    return pack_vehicle(pset, cycle.time, cycle.speed, drive_on=scenario.drive_on, cycle_grade=cycle.grade,
+                        convertor_map=table)
 
 
 def initial_state(pset, scenario: DriveScenario) -> np.ndarray:

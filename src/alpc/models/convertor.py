@@ -174,6 +174,17 @@ def plan(scenario: Scenario, pset) -> RunPlan:
     return RunPlan(grid=grid, parameters=pset, stride=stride, changes=tuple(changes), until_reversals=until)
 
 
+def check(pset) -> None:
+    """The convertor alone runs only the detailed convertor: the mean-value one is a car's."""
+    from alpc.errors import ParameterError
+
+    if pset["convertor.fidelity"] != "detailed":
+        origin = pset.origins.get("convertor.fidelity", "")
+        raise ParameterError(f"convertor.fidelity = {pset['convertor.fidelity']} must be detailed for the convertor "
+                             f"alone" + (f" (from {origin})" if origin else "") + "; the mean-value convertor is a "
+                             f"car's (docs/theory/mean_value.md): did you mean a car's set, such as city-car?")
+
+
 def pack_buffer(pset, scenario=None) -> np.ndarray:
     """The convertor's whole buffer: the packed parameters (:func:`alpc.model.derived.pack`), then
     scratch for the signals."""
@@ -245,6 +256,7 @@ CONVERTOR = Model(
     row=design_metrics,
     draw=draw_overview,
     console=console,
+    check=check,
     headline=("torque_mean", "torque_variance", "speed_mean", "speed_variance", "flow_mean", "flow_variance",
               "cycle_period", "pressure_max", "air_mass_per_cycle", "efficiency_shaft_over_air_exergy",
               "metric_cycles"),

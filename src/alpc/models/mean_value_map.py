@@ -37,8 +37,9 @@ TOP_SPEED = 40.0  # [m/s] vehicle speed of the fastest map point (above every sh
 SETTLING_REVERSALS = 4  # reversals left out before averaging (the accumulator and line settle) [A]
 AVERAGED_CYCLES = 2  # complete cycles averaged per point (4 reversals)
 HELD_INERTIA = 1e7  # [kg m^2] the motor's inertia in a map run: its speed is held over every stroke
-#: the normalised delivery-pressure columns s = p_u / p_u,stall, denser towards the stall
-S_GRID = tuple(float(v) for v in 1.0 - np.linspace(1.0, 0.0, 41) ** 2)
+#: the normalised delivery-pressure columns s = p_u / p_u,stall, denser towards the stall, and one
+#: past it (no flow there), so the flow meets zero at the stall with zero slope
+S_GRID = tuple(float(v) for v in 1.0 - np.linspace(1.0, 0.0, 41) ** 2) + (1.1,)
 MAP_VERSION = 2  # changes when the map's recipe does, so older cached maps are rebuilt
 RTOL = 1e-6
 
@@ -67,9 +68,11 @@ class ConvertorMap:
 
     def packed(self) -> np.ndarray:
         """The map as the compiled lookup reads it (:func:`alpc.model.mean_value_system.map_lookup`):
-        [rows, columns, temperature, rows..., stall..., s..., flow..., air...]."""
+        [rows, columns, temperature, rows..., stall..., s..., flow..., air..., d flow/ds...,
+        d air/ds...], the slopes those of a shape-preserving cubic (:func:`pchip_slopes`)."""
         return np.concatenate([[len(self.rows), len(self.s), self.temperature], self.rows, self.stall, self.s,
-                               self.flow.ravel(), self.air.ravel()])
+                               self.flow.ravel(), self.air.ravel(), pchip_slopes(self.s, self.flow).ravel(),
+                               pchip_slopes(self.s, self.air).ravel()])
 
     def to_bytes(self) -> bytes:
         import json
@@ -87,6 +90,24 @@ class ConvertorMap:
         z = np.load(io.BytesIO(data), allow_pickle=False)
         return cls(z["rows"], z["stall"], z["s"], z["flow"], z["air"], float(z["temperature"]), z["points"],
                    json.loads(str(z["provenance"])))
+
+
+def pchip_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The slopes along the last axis of ``y`` at the points ``x`` of a shape-preserving cubic
+    (Fritsch and Butland: the weighted harmonic mean of the neighbouring secants, zero where they
+    differ in sign or one is zero; the end secants at the ends), so the map has no overshoot and
+    a continuous slope: CVODE's error test sees no kink at its columns."""
+    x, y = np.asarray(x, float), np.atleast_2d(np.asarray(y, float))
+    h = np.diff(x)
+    d = np.diff(y, axis=-1) / h
+    m = np.empty_like(y)
+    m[:, 0], m[:, -1] = d[:, 0], d[:, -1]
+    w1, w2 = 2.0 * h[1:] + h[:-1], h[1:] + 2.0 * h[:-1]
+    same = d[:, :-1] * d[:, 1:] > 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        harmonic = (w1 + w2) / (w1 / d[:, :-1] + w2 / d[:, 1:])
+    m[:, 1:-1] = np.where(same, harmonic, 0.0)
+    return m
 
 
 def map_parameters(pset, supply_gauge: float):

@@ -115,6 +115,9 @@ SPECS: tuple[ParameterSpec, ...] = (
     _p("convertor.area_ratio_definition", "", "", "", "total: n = A_p/(A_hA + A_hB); per_piston: n = A_p/A_h",
        kind="choice", choices=("total", "per_piston")),
     _p("convertor.stroke", "L", "m", "mm", "piston stroke", **POS, high=20.0),
+    _p("convertor.fidelity", "", "", "", "the car's convertor: detailed (piston, chambers and valve reversals "
+       "integrated) or mean_value (cycle-averaged oil delivery and air use from a map of detailed runs, "
+       "docs/theory/mean_value.md)", kind="choice", choices=("detailed", "mean_value")),
     _p("convertor.piston_mass", "M_p", "kg", "kg", "mass of piston, rods and plungers", **POS),
     _p("convertor.air_rod_diameter_1", "d_r,p1", "m", "mm", "rod diameter on the chamber-1 side of the air piston "
        "(0: the full bore area)", **NONNEG),

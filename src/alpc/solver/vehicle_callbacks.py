@@ -1,6 +1,7 @@
 """The composed car model (``model.vehicle_system``) as C callbacks for CVODE, like
 ``callbacks`` does for the convertor. The buffer's length depends on the drive cycle, whose
-sample count sits in the parameter slot ``K_N_CYCLE``."""
+sample count sits in the parameter slot ``K_N_CYCLE``, followed by the mean-value convertor's map
+(``K_N_MAP`` numbers, none for the detailed convertor)."""
 import numpy as np
 from numba import carray, cfunc
 
@@ -14,7 +15,8 @@ N_INTEGRATED = V.N_INTEGRATED
 @cfunc(_callbacks.rhs_signature, cache=True)
 def rhs(t, y, ydot, user_data):
     head = carray(user_data, (V.N_PARAMS,), dtype=np.float64)
-    buf = carray(user_data, (V.CYCLE_OFFSET + V.CYCLE_ARRAYS * int(head[V.K_N_CYCLE]),), dtype=np.float64)
+    buf = carray(user_data, (V.CYCLE_OFFSET + V.CYCLE_ARRAYS * int(head[V.K_N_CYCLE])
+                                    + int(head[V.K_N_MAP]),), dtype=np.float64)
     dy = carray(_callbacks.nv_data(ydot), (N_INTEGRATED,))
     return evaluate_vehicle(t, carray(_callbacks.nv_data(y), (N_INTEGRATED,)), buf, dy[:V.N_STATES],
                             dy[V.N_STATES:])

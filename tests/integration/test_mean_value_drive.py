@@ -1,0 +1,79 @@
+"""The car with the mean-value convertor (docs/theory/mean_value.md) against the detailed car:
+range, tank exergy per km and RMSSE on the shipped cycles. The oracle is the detailed car (the
+same parameters with ``convertor.fidelity = "detailed"``), the tolerance the mean-value model's
+target, 2 %."""
+import pytest
+
+from alpc.errors import ParameterError
+from alpc.models import DriveScenario, Scenario
+from alpc.parameters import load_parameter_set
+from alpc.simulation import simulate
+
+#: the three designs of the accuracy test: the default car, a bigger convertor ratio on a shorter
+#: stroke, and a longer gear with a lower set-point range and a smaller tank
+DESIGNS = {
+    "city-car": {},
+    "ratio-10-stroke-400mm": {"convertor.area_ratio": 10.0, "convertor.stroke": 0.4},
+    "gear-6-0.9MPa-150L": {"drivetrain.gear_ratio": 6.0, "regulator.max_set_pressure": 0.9e6, "tank.volume": 0.15},
+}
+CYCLES = ("wltc-class1", "wltc-class3b", "nedc", "udds", "hwfet")
+COMPARED = ("range", "tank_exergy_per_distance", "rmsse")
+TOLERANCE = 0.02
+
+
+def design(name: str, fidelity: str):
+    base = load_parameter_set("city-car")
+    return base.with_values({**DESIGNS[name], "convertor.fidelity": fidelity}, origin=f"design {name}")
+
+
+def range_runs(name: str, cycle: str):
+    """Both fidelities' range runs of one design on one cycle."""
+    return {f: simulate(design(name, f), DriveScenario(cycle, "until-empty")) for f in ("mean_value", "detailed")}
+
+
+def differences(runs) -> dict:
+    mean_value, detailed = runs["mean_value"].summary(), runs["detailed"].summary()
+    return {name: mean_value[name] / detailed[name] - 1.0 for name in COMPARED}
+
+
+@pytest.fixture(scope="module")
+def hwfet():
+    return range_runs("city-car", "hwfet")
+
+
+def test_mean_value_car_matches_the_detailed_car_on_hwfet(hwfet):
+    """Oracle: the detailed car, range run of the default car on HWFET: range, tank exergy per km
+    (Wh/km) and RMSSE within 2 %; both end for the same reason."""
+    off = differences(hwfet)
+    assert all(abs(v) <= TOLERANCE for v in off.values()), off
+    assert hwfet["mean_value"].summary()["end_reason"] == hwfet["detailed"].summary()["end_reason"]
+
+
+def test_mean_value_car_has_no_reversals_and_keeps_its_air_account(hwfet):
+    """Oracle: the model's definition (no piston, so no valve reversal, where the detailed car
+    reverses hundreds of times) and conservation of air mass: the tank's loss equals the
+    integrated regulator flow (to the solver's tolerance, 1e-6 relative, as the detailed car)."""
+    mv = hwfet["mean_value"]
+    assert mv.statistics["reversals"] == 0 < hwfet["detailed"].statistics["reversals"]
+    removed = mv.initial_state["tank_air_mass"] - mv["tank_air_mass"][-1]
+    assert removed == pytest.approx(mv.quadratures["regulator_air_mass"], rel=1e-6)
+    # the air through the convertor: what the line took in, less what it holds more at the end
+    assert mv.quadratures["supplied_air_mass"] == pytest.approx(mv.quadratures["regulator_air_mass"], rel=1e-3)
+
+
+def test_the_convertor_alone_refuses_the_mean_value_fidelity():
+    """Oracle: the rule of the parameter: the mean-value convertor is a car's; the convertor alone
+    says so, naming the parameter, its value and where it came from."""
+    pset = load_parameter_set("paper").with_values({"convertor.fidelity": "mean_value"}, origin="--set")
+    with pytest.raises(ParameterError, match=r"convertor.fidelity = mean_value must be detailed .*--set"):
+        simulate(pset, Scenario(duration=0.1))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cycle", CYCLES)
+@pytest.mark.parametrize("name", list(DESIGNS))
+def test_mean_value_car_matches_the_detailed_car_on_every_cycle(name, cycle):
+    """Oracle: the detailed car, range runs of three designs on every shipped cycle: range, tank
+    exergy per km (Wh/km) and RMSSE within 2 %."""
+    off = differences(range_runs(name, cycle))
+    assert all(abs(v) <= TOLERANCE for v in off.values()), off
