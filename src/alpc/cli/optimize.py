@@ -26,6 +26,9 @@ def register(subparsers) -> None:
     p.add_argument("--generations", metavar="N", help="generations, overriding the spec")
     p.add_argument("--no-progress", action="store_true", help="no progress bars (shown on a terminal; ALPC_PROGRESS=1: anywhere)")
     p.add_argument("--dry-run", action="store_true", help="check the spec, run nothing")
+    p.add_argument("--verify", metavar="N", help="drive the N best designs again with the detailed convertor and "
+                                                 "report the differences (a car searched with "
+                                                 "convertor.fidelity = mean_value); writes verify.csv")
     p.set_defaults(func=cmd_optimize)
 
 
@@ -36,6 +39,7 @@ def cmd_optimize(args) -> int:
 
     workers, dask_local = count(args.workers, "--workers"), count(args.dask_local, "--dask-local")
     population, generations = count(args.population, "--population"), count(args.generations, "--generations")
+    verify = count(args.verify, "--verify")
     duration = None if args.duration is None else time_value(args.duration, "--duration")
     paper = args.spec == "paper"
     if paper:
@@ -43,6 +47,10 @@ def cmd_optimize(args) -> int:
     else:
         spec = read_optimize_spec(args.spec, duration=duration, population=population, generations=generations)
     check_executor(workers, args.scheduler, dask_local)
+    if verify:
+        from alpc.studies.verify import check_verify
+
+        check_verify(spec)
     names = ", ".join(r.name for r in spec.parameters)
     objectives = ", ".join(f"{o.direction} {o.metric}" for o in spec.objectives)
     head = (f"alpc optimize {spec.origin}: {spec.method}, {spec.population} x {spec.generations} designs over "
@@ -70,4 +78,17 @@ def cmd_optimize(args) -> int:
           f"{int((table['status'] != 'ok').sum())} failed; front of {len(outcome.front)}; hypervolume "
           f"{outcome.convergence['hypervolume'].iloc[-1]:.4g}; chosen {chosen['design_id']}")
     print(f"  wrote {args.out}/evaluations.csv, pareto.csv, convergence.csv, chosen.toml, report.md, report.html")
+    if verify:
+        from pathlib import Path
+
+        from alpc.studies.verify import verify_front
+
+        checked = verify_front(spec, outcome, verify, workers=workers, scheduler=args.scheduler,
+                               dask_local=dask_local, progress=progress_enabled(not args.no_progress))
+        checked.to_csv(Path(args.out) / "verify.csv", index=False)
+        differences = [c for c in checked.columns if c.endswith(" difference")]
+        for _, row in checked.iterrows():
+            print(f"  verify {row['design_id']}: " + ", ".join(
+                f"{c.removesuffix(' difference')} {row[c]:+.2%}" for c in differences) + " (search / detailed - 1)")
+        print(f"  wrote {args.out}/verify.csv ({len(checked)} designs driven again with the detailed convertor)")
     return 0
