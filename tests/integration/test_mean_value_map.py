@@ -40,6 +40,21 @@ def test_map_reproduces_detailed_runs_off_its_grid(car, table, supply, speed):
     assert m / q == pytest.approx(air / flow, rel=0.01)
 
 
+@pytest.mark.parametrize("supply, speed", [(0.9e6, 500.0), (0.9e6, 40.0), (0.3e6, 300.0)])
+def test_map_scaled_to_a_colder_supply_reproduces_detailed_runs(car, table, supply, speed):
+    """Oracle: a detailed run with the supply air at 273.15 K (the car's regulator and heat
+    exchanger give 265-280 K), the map built at ambient: scaled as the mean-value convertor scales
+    it (volume flows as sqrt(T_s), air per oil volume as 1/T_s), its delivery pressure at the run's
+    flow within 1 % of the stall pressure (unscaled it is off by 2 % at 500 rad/s), its air per
+    oil volume within 1.5 %."""
+    cold = 273.15
+    pu, flow, air, _ = M.map_point(car, supply, speed, temperature=cold)
+    stall = np.interp(supply, table.rows, table.stall)
+    assert M.delivery_pressure(table, supply, flow, temperature=cold) == pytest.approx(pu, abs=0.01 * stall)
+    q, m = map_lookup(supply, pu, table.packed())
+    assert m / q * table.temperature / cold == pytest.approx(air / flow, rel=0.015)
+
+
 def test_map_gives_no_flow_at_and_above_the_stall_nor_below_the_friction(table):
     """Oracle: statics: at the stall pressure the piston stands (no oil, no air), and a supply
     pressure that cannot overcome the piston's static friction moves nothing."""

@@ -129,7 +129,12 @@ def evaluate_mean_value(t, y, P, dy, qd, sig, M):
         sig[i] = 0.0
     T_s, R = P[L.K_T_S], P[L.K_R]
     delivery, q_air = map_lookup(p_supply - p_atm, pu, M)
-    q_air *= M[2] / T_s  # the air per stroke goes as its density at the supply: p_s / (R T_s)
+    # another supply temperature at the same pressures (docs/theory/mean_value.md#the-model): the
+    # valves' volume flows, so the piston's pace, go as sqrt(T_s); the air per oil volume as the
+    # supply air's density, 1 / T_s
+    pace = math.sqrt(T_s / M[2])
+    delivery *= pace
+    q_air *= pace * M[2] / T_s
 
     # --- HP line, relief, make-up, accumulator, motor: system.evaluate's (docs/theory/line_and_accumulator.md#hp-node)
     D_m = P[L.K_D_M]

@@ -110,23 +110,27 @@ def pchip_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return m
 
 
-def map_parameters(pset, supply_gauge: float):
+def map_parameters(pset, supply_gauge: float, temperature: float | None = None):
     """The convertor alone as the map runs it: the car set's convertor with an ideal supply at
-    ``supply_gauge`` [Pa] and the air at ambient temperature (the car's heat exchanger brings it
-    near there; the mean-value car scales the air flow by the temperature it has)."""
+    ``supply_gauge`` [Pa] and the air at ambient temperature (or ``temperature`` [K]; the car's
+    heat exchanger brings it near ambient, and the mean-value car scales the map to the
+    temperature it has)."""
+    T_s = pset["ambient.temperature"] if temperature is None else float(temperature)
     return pset.with_values({"supply.regulator": "ideal", "supply.pressure": float(supply_gauge),
-                             "supply.temperature": pset["ambient.temperature"]}, origin="the mean-value map")
+                             "supply.temperature": T_s}, origin="the mean-value map")
 
 
-def map_point(pset, supply_gauge: float, speed: float) -> tuple[float, float, float, dict]:
-    """One detailed run at supply ``supply_gauge`` [Pa gauge] and motor speed ``speed`` [rad/s]:
+def map_point(pset, supply_gauge: float, speed: float, temperature: float | None = None
+              ) -> tuple[float, float, float, dict]:
+    """One detailed run at supply ``supply_gauge`` [Pa gauge] (air at ``temperature`` [K], ambient
+    by default) and motor speed ``speed`` [rad/s]:
     (mean delivery pressure [Pa gauge], mean delivered oil flow [m^3/s], mean supplied air mass
     flow [kg/s], solver statistics), averaged over complete cycles after the settling reversals."""
     from alpc.model.derived import derived_quantities, initial_state
     from alpc.models.convertor import CONVERTOR, pack_buffer
     from alpc.solver.integrate import integrate
 
-    p = map_parameters(pset, supply_gauge)
+    p = map_parameters(pset, supply_gauge, temperature)
     d = derived_quantities(p)
     buffer = pack_buffer(p)
     buffer[L.K_J] = HELD_INERTIA
@@ -254,13 +258,17 @@ def convertor_map(pset, *, rebuild: bool = False) -> ConvertorMap:
     return built
 
 
-def delivery_pressure(table: ConvertorMap, supply_gauge: float, flow: float) -> float:
+def delivery_pressure(table: ConvertorMap, supply_gauge: float, flow: float, temperature: float | None = None
+                      ) -> float:
     """[Pa gauge] the delivery pressure at which the map delivers ``flow`` [m^3/s] at supply
-    ``supply_gauge`` [Pa gauge] (bisection: the flow falls with the delivery pressure), 0 when it
-    cannot deliver that much: the pressure a held speed settles at, the map's answer to
-    :func:`map_point`."""
+    ``supply_gauge`` [Pa gauge] and supply temperature ``temperature`` [K] (the map's by default;
+    scaled as the mean-value convertor scales it) (bisection: the flow falls with the delivery
+    pressure), 0 when it cannot deliver that much: the pressure a held speed settles at, the map's
+    answer to :func:`map_point`."""
     from alpc.model.mean_value_system import map_lookup
 
+    if temperature is not None:
+        flow = flow / math.sqrt(temperature / table.temperature)  # the pace of mean_value_system
     packed = table.packed()
     lo, hi = 0.0, float(np.max(table.stall)) * 1.01
     if map_lookup(supply_gauge, lo, packed)[0] <= flow:
