@@ -19,10 +19,10 @@ def table(car):
 
 
 def test_map_costs_one_detailed_run_per_point(table):
-    """Oracle: the recipe: one detailed convertor run per (supply pressure, speed) point, and a
-    zero-flow row below the first supply pressure."""
-    assert table.detailed_runs == len(M.PRESSURE_FRACTIONS) * len(M.SPEED_FRACTIONS) == 112
-    assert table.provenance["detailed_runs"] == 112
+    """Oracle: the recipe: one detailed convertor run per (supply pressure, speed) point and per
+    temperature probe, and a zero-flow row below the first supply pressure."""
+    assert table.detailed_runs == len(M.PRESSURE_FRACTIONS) * len(M.SPEED_FRACTIONS) + len(M.PROBES) == 115
+    assert len(table.points) == 112 and 0.0 <= table.pace_exponent <= 0.5
     assert len(table.rows) == len(M.PRESSURE_FRACTIONS) + 1 and np.all(table.flow[0] == 0.0)
     assert np.all(np.diff(table.rows) > 0) and np.all(np.diff(table.stall) > 0)
 
@@ -44,9 +44,9 @@ def test_map_reproduces_detailed_runs_off_its_grid(car, table, supply, speed):
 def test_map_scaled_to_a_colder_supply_reproduces_detailed_runs(car, table, supply, speed):
     """Oracle: a detailed run with the supply air at 273.15 K (the car's regulator and heat
     exchanger give 265-280 K), the map built at ambient: scaled as the mean-value convertor scales
-    it (volume flows as sqrt(T_s), air per oil volume as 1/T_s), its delivery pressure at the run's
-    flow within 1 % of the stall pressure (unscaled it is off by 2 % at 500 rad/s), its air per
-    oil volume within 1.5 %."""
+    it (the pace as (T_s/T_map)^e with the map's measured e, air per oil volume as 1/T_s), its
+    delivery pressure at the run's flow within 1 % of the stall pressure (unscaled it is off by
+    2 % at 500 rad/s), its air per oil volume within 1.5 %."""
     cold = 273.15
     pu, flow, air, _ = M.map_point(car, supply, speed, temperature=cold)
     stall = np.interp(supply, table.rows, table.stall)
@@ -75,7 +75,7 @@ def test_map_is_kept_keyed_and_rebuilt_when_its_parameters_change(car, tmp_path,
     def build(pset):
         built.append(pset["convertor.stroke"])
         return M.ConvertorMap(np.array([0.0, 1.0]), np.array([0.0, 2.0]), np.array([0.0, 1.0]), np.ones((2, 2)),
-                              np.ones((2, 2)), 293.15, np.zeros((1, 5)), {"key": M.caches.key(M.parts(pset))})
+                              np.ones((2, 2)), 293.15, np.zeros((1, 5)), {"key": M.caches.key(M.parts(pset))}, 0.3)
 
     monkeypatch.setattr(M, "build_map", build)
     monkeypatch.setattr(M, "cache_places", lambda key: [tmp_path / f"map-{key[:24]}.npz"])

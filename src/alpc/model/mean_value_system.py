@@ -89,10 +89,10 @@ def map_lookup(p_supply, p_delivery, M):
     and joined by a shape-preserving cubic in supply pressure; zero below the first (zero-flow)
     row, the last row above."""
     nr, ns = int(M[0]), int(M[1])
-    rows = M[3:3 + nr]
-    stall = M[3 + nr:3 + 2 * nr]
-    grid = M[3 + 2 * nr:3 + 2 * nr + ns]
-    o = 3 + 2 * nr + ns
+    rows = M[4:4 + nr]
+    stall = M[4 + nr:4 + 2 * nr]
+    grid = M[4 + 2 * nr:4 + 2 * nr + ns]
+    o = 4 + 2 * nr + ns
     n = nr * ns
     flow, air, d_flow, d_air = M[o:o + n], M[o + n:o + 2 * n], M[o + 2 * n:o + 3 * n], M[o + 3 * n:o + 4 * n]
     if p_supply <= rows[0]:
@@ -130,9 +130,9 @@ def evaluate_mean_value(t, y, P, dy, qd, sig, M):
     T_s, R = P[L.K_T_S], P[L.K_R]
     delivery, q_air = map_lookup(p_supply - p_atm, pu, M)
     # another supply temperature at the same pressures (docs/theory/mean_value.md#the-model): the
-    # valves' volume flows, so the piston's pace, go as sqrt(T_s); the air per oil volume as the
-    # supply air's density, 1 / T_s
-    pace = math.sqrt(T_s / M[2])
+    # piston's pace goes as (T_s / T_map)^e, e measured by the map's probes (the valves' volume
+    # flows go as sqrt(T_s)); the air per oil volume as the supply air's density, 1 / T_s
+    pace = (T_s / M[2]) ** M[3]
     delivery *= pace
     q_air *= pace * M[2] / T_s
 

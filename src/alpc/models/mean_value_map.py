@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import io
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -40,7 +40,11 @@ HELD_INERTIA = 1e7  # [kg m^2] the motor's inertia in a map run: its speed is he
 #: the normalised delivery-pressure columns s = p_u / p_u,stall, denser towards the stall, and one
 #: past it (no flow there), so the flow meets zero at the stall with zero slope
 S_GRID = tuple(float(v) for v in 1.0 - np.linspace(1.0, 0.0, 41) ** 2) + (1.1,)
-MAP_VERSION = 2  # changes when the map's recipe does, so older cached maps are rebuilt
+#: the colder supply temperature of the probes that measure how the map scales with it, below ambient [K]
+PROBE_COOLING = 20.0
+#: the probes: (fraction of regulator.max_set_pressure, index into SPEED_FRACTIONS)
+PROBES = ((0.3, 10), (0.6, 10), (1.0, 10))
+MAP_VERSION = 3  # changes when the map's recipe does, so older cached maps are rebuilt
 RTOL = 1e-6
 
 
@@ -49,8 +53,11 @@ class ConvertorMap:
     """The table: ``rows`` supply pressures [Pa gauge] (the first one of zero flow),
     ``stall`` each row's stall delivery pressure [Pa gauge], ``s`` the normalised delivery
     pressure columns, ``flow`` the delivered oil flow [m^3/s] and ``air`` the air used per oil
-    volume delivered [kg/m^3] (rows x columns) at supply temperature ``temperature`` [K]; ``points`` the raw detailed runs (p_s [Pa gauge], omega [rad/s], p_u [Pa
-    gauge], delivered flow [m^3/s], air mass flow [kg/s]); ``provenance`` where it came from."""
+    volume delivered [kg/m^3] (rows x columns) at supply temperature ``temperature`` [K];
+    ``points`` the raw detailed runs (p_s [Pa gauge], omega [rad/s], p_u [Pa gauge], delivered
+    flow [m^3/s], air mass flow [kg/s]); ``provenance`` where it came from; ``pace_exponent`` how
+    the delivered flow scales with the supply temperature at the same pressures, (T_s / T_map)^e
+    (:func:`pace_exponent`)."""
 
     rows: np.ndarray
     stall: np.ndarray
@@ -60,17 +67,18 @@ class ConvertorMap:
     temperature: float
     points: np.ndarray
     provenance: dict
+    pace_exponent: float = 0.5
 
     @property
     def detailed_runs(self) -> int:
-        """How many detailed convertor runs the map cost."""
-        return int(len(self.points))
+        """How many detailed convertor runs the map cost (its points and the temperature probes)."""
+        return int(self.provenance.get("detailed_runs", len(self.points)))
 
     def packed(self) -> np.ndarray:
         """The map as the compiled lookup reads it (:func:`alpc.model.mean_value_system.map_lookup`):
-        [rows, columns, temperature, rows..., stall..., s..., flow..., air..., d flow/ds...,
-        d air/ds...], the slopes those of a shape-preserving cubic (:func:`pchip_slopes`)."""
-        return np.concatenate([[len(self.rows), len(self.s), self.temperature], self.rows, self.stall, self.s,
+        [rows, columns, temperature, pace exponent, rows..., stall..., s..., flow..., air...,
+        d flow/ds..., d air/ds...], the slopes those of a shape-preserving cubic (:func:`pchip_slopes`)."""
+        return np.concatenate([[len(self.rows), len(self.s), self.temperature, self.pace_exponent], self.rows, self.stall, self.s,
                                self.flow.ravel(), self.air.ravel(), pchip_slopes(self.s, self.flow).ravel(),
                                pchip_slopes(self.s, self.air).ravel()])
 
@@ -79,7 +87,7 @@ class ConvertorMap:
 
         out = io.BytesIO()
         np.savez(out, rows=self.rows, stall=self.stall, s=self.s, flow=self.flow, air=self.air,
-                 temperature=self.temperature, points=self.points,
+                 temperature=self.temperature, points=self.points, pace_exponent=self.pace_exponent,
                  provenance=np.array(json.dumps(self.provenance, sort_keys=True)))
         return out.getvalue()
 
@@ -89,7 +97,7 @@ class ConvertorMap:
 
         z = np.load(io.BytesIO(data), allow_pickle=False)
         return cls(z["rows"], z["stall"], z["s"], z["flow"], z["air"], float(z["temperature"]), z["points"],
-                   json.loads(str(z["provenance"])))
+                   json.loads(str(z["provenance"])), float(z["pace_exponent"]))
 
 
 def pchip_slopes(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -221,12 +229,39 @@ def build_map(pset) -> ConvertorMap:
         flow.append(f)
         air.append(a)
     air[0] = air[1]  # no flow in the zero-flow row: its air per oil volume is the next row's
+    table = ConvertorMap(np.array(rows), np.array(stall), np.asarray(S_GRID), np.array(flow), np.array(air),
+                         float(pset["ambient.temperature"]), np.array(points), {})
+    exponent, probes = pace_exponent(pset, table)
     provenance = {"built_by": f"alpc {__version__}", "parameter_set": getattr(pset, "label", pset.name),
                   "recipe": "alpc.model.mean_value_map.build_map: detailed convertor runs at held motor speeds, "
                             f"averaged over {AVERAGED_CYCLES} cycles after {SETTLING_REVERSALS} reversals",
-                  "detailed_runs": len(points), "solver_steps": steps, "key": caches.key(parts(pset))}
-    return ConvertorMap(np.array(rows), np.array(stall), np.asarray(S_GRID), np.array(flow), np.array(air),
-                        float(pset["ambient.temperature"]), np.array(points), provenance)
+                  "detailed_runs": len(points) + len(probes), "solver_steps": steps,
+                  "temperature_probes": probes, "key": caches.key(parts(pset))}
+    return replace(table, provenance=provenance, pace_exponent=exponent)
+
+
+def pace_exponent(pset, table: ConvertorMap) -> tuple[float, list]:
+    """The exponent e of the delivered flow's scaling with the supply temperature at the same
+    pressures, (T_s / T_map)^e, from detailed runs (:data:`PROBES`) with the air
+    :data:`PROBE_COOLING` colder: the e at which the map's delivery pressure at each probe's flow
+    is the probe's (bisection), averaged, within [0, 0.5] (0.5: all the pace is the valves', whose
+    volume flows go as sqrt(T); 0: none, the piston's friction and inertia set it). Returns e and
+    the probes (p_s, omega, T, p_u, flow, e)."""
+    cold = table.temperature - PROBE_COOLING
+    found, probes = [], []
+    for fraction, k in PROBES:
+        p_s, w = fraction * pset["regulator.max_set_pressure"], float(speeds(pset)[k])
+        pu, q, _, _ = map_point(pset, p_s, w, temperature=cold)
+        lo, hi = 0.0, 1.0
+        for _ in range(30):  # the pressure falls with the exponent (more flow from the same pressures)
+            e = 0.5 * (lo + hi)
+            if delivery_pressure(replace(table, pace_exponent=e), p_s, q, temperature=cold) > pu:
+                lo = e
+            else:
+                hi = e
+        found.append(0.5 * (lo + hi))
+        probes.append((p_s, w, cold, pu, q, found[-1]))
+    return float(min(max(np.mean(found), 0.0), 0.5)), probes
 
 
 _memo: dict[str, ConvertorMap] = {}
@@ -268,7 +303,7 @@ def delivery_pressure(table: ConvertorMap, supply_gauge: float, flow: float, tem
     from alpc.model.mean_value_system import map_lookup
 
     if temperature is not None:
-        flow = flow / math.sqrt(temperature / table.temperature)  # the pace of mean_value_system
+        flow = flow / (temperature / table.temperature) ** table.pace_exponent  # mean_value_system's pace
     packed = table.packed()
     lo, hi = 0.0, float(np.max(table.stall)) * 1.01
     if map_lookup(supply_gauge, lo, packed)[0] <= flow:
