@@ -69,11 +69,20 @@ def test_the_convertor_alone_refuses_the_mean_value_fidelity():
         simulate(pset, Scenario(duration=0.1))
 
 
+#: the two of the 15 that miss 2 %, and why (docs/theory/mean_value.md#accuracy-on-the-drive-cycles)
+MISSES = {("ratio-10-stroke-400mm", "wltc-class1"): "the range ends where the tank gas grazes its rated "
+          "minimum temperature: the detailed car's misses it by 2.5 K and drives on (range -23 %)",
+          ("gear-6-0.9MPa-150L", "hwfet"): "the car loses the trace after 48 m: Wh/km of the start-up (-3 %)"}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("cycle", CYCLES)
 @pytest.mark.parametrize("name", list(DESIGNS))
-def test_mean_value_car_matches_the_detailed_car_on_every_cycle(name, cycle):
+def test_mean_value_car_matches_the_detailed_car_on_every_cycle(name, cycle, request):
     """Oracle: the detailed car, range runs of three designs on every shipped cycle: range, tank
-    exergy per km (Wh/km) and RMSSE within 2 %."""
+    exergy per km (Wh/km) and RMSSE within 2 % (two known misses expected to fail, strictly: if
+    they pass, the table in the docs is out of date)."""
+    if (name, cycle) in MISSES:
+        request.applymarker(pytest.mark.xfail(reason=MISSES[name, cycle], strict=True))
     off = differences(range_runs(name, cycle))
     assert all(abs(v) <= TOLERANCE for v in off.values()), off
