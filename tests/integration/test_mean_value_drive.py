@@ -86,3 +86,34 @@ def test_mean_value_car_matches_the_detailed_car_on_every_cycle(name, cycle, req
         request.applymarker(pytest.mark.xfail(reason=MISSES[name, cycle], strict=True))
     off = differences(range_runs(name, cycle))
     assert all(abs(v) <= TOLERANCE for v in off.values()), off
+
+
+def test_the_mean_value_line_crosses_the_accumulators_precharge_slowly_without_failing():
+    """Oracle: the accumulator's law of the detailed convertor (system._accumulator) outside the
+    join, a continuous value and slope at both its ends (one-sided differences agree to 1e-3, or
+    1e-4 of the stop's stiffness), the pressure rising with the volume through it; and a drive whose delivery line rises slowly through the
+    precharge (gear 5.72, 30 km/h), where the kink made CVODE fail at rtol 1e-6, finishes at both
+    tolerances."""
+    import numpy as np
+
+    from alpc.model import layout as L
+    from alpc.model.mean_value_system import _accumulator_joined
+    from alpc.model.system import _accumulator
+    from alpc.models import CAR
+
+    pset = design("city-car", "mean_value").with_values({"drivetrain.gear_ratio": 5.720798063598169,
+                                                          "tank.volume": 0.19486494471372443}, origin="test")
+    P = CAR.pack(pset, DriveScenario("constant:30km/h:20s"))[:L.N_PARAMS]
+    width = P[L.K_P_0] / P[L.K_K_HS]
+    for V in (-3 * width, -1.01 * width, 0.0, 1e-9, 1e-6):
+        assert _accumulator_joined(V, P) == _accumulator(V, P)
+    h = 1e-5 * width
+    for edge in (-width, 0.0):
+        left = (_accumulator_joined(edge, P) - _accumulator_joined(edge - h, P)) / h
+        right = (_accumulator_joined(edge + h, P) - _accumulator_joined(edge, P)) / h
+        assert right == pytest.approx(left, rel=1e-3, abs=1e-4 * P[L.K_K_HS])
+    values = [_accumulator_joined(V, P) for V in np.linspace(-1.5 * width, 0.5 * width, 201)]
+    assert np.all(np.diff(values) > 0)
+    for rtol in (1e-5, 1e-6):
+        r = simulate(pset, DriveScenario("constant:30km/h:20s", rtol=rtol))
+        assert r.summary()["end_reason"] == "cycle_done"

@@ -14,7 +14,7 @@ from alpc.model import layout as L
 from alpc.model.system import _accumulator, _oil_bulk_modulus
 from alpc.physics.friction import stribeck_tanh_friction
 from alpc.physics.hydraulics import check_valve_flow
-from alpc.physics.smooth import softplus
+from alpc.physics.smooth import smoothstep, softplus
 
 
 @njit(cache=True)
@@ -114,6 +114,24 @@ def map_lookup(p_supply, p_delivery, M):
 
 
 @njit(cache=True)
+def _accumulator_joined(V_ao, P):
+    """The accumulator's gas pressure [Pa gauge] of ``system._accumulator``, its empty stop
+    (slope k_hs) joined to the gas law (slope g at empty) with a continuous slope: over the stop's
+    own yield at the precharge, -p_0 / k_hs < V < 0 (a hundredth of a cubic centimetre, nothing
+    the drive's accounts see), p = p_0 + m(V) V with the secant slope m going from k_hs to g
+    (smoothstep), which keeps the pressure rising with the volume. The detailed convertor crosses
+    the kink at every reversal anyway; the mean-value line crosses it slowly, with a stiffness
+    that jumps 10^4-fold there, which CVODE's Newton iteration can fail on."""
+    p0, k = P[L.K_P_0], P[L.K_K_HS]
+    width = max(p0, 1e4) / k
+    if V_ao <= -width or V_ao >= 0.0:
+        return _accumulator(V_ao, P)
+    g = (p0 + P[L.K_P_ATM]) * P[L.K_N_P] / P[L.K_V_A0]  # the gas law's slope at empty
+    m = k + (g - k) * smoothstep((V_ao + width) / width)
+    return p0 + m * V_ao
+
+
+@njit(cache=True)
 def evaluate_mean_value(t, y, P, dy, qd, sig, M):
     """``system.evaluate``'s contract (the same slots filled) for the mean-value convertor with the
     packed map ``M``. Returns 0, or 1 outside the model's domain."""
@@ -145,7 +163,7 @@ def evaluate_mean_value(t, y, P, dy, qd, sig, M):
     if P[L.K_MK_ON] > 0.5:
         q_mk = check_valve_flow(-pu, P[L.K_A_MK], P[L.K_P_CR_S], P[L.K_C_D], P[L.K_RHO], P[L.K_DP_OPEN],
                                 P[L.K_DP_LAM], P[L.K_LEAK_FRAC])
-    p_gas = _accumulator(y[L.VACC], P) if P[L.K_ACC_ON] > 0.5 else 0.0
+    p_gas = _accumulator_joined(y[L.VACC], P) if P[L.K_ACC_ON] > 0.5 else 0.0
     q_acc = P[L.K_ACC_ON] * P[L.K_G_A] * (pu - p_gas)
     dy[L.PU] = _oil_bulk_modulus(pu, P) / P[L.K_V_U] * (delivery + q_mk - q_motor - q_rv - q_acc)
     dy[L.VACC] = q_acc
