@@ -8,6 +8,8 @@ initial values (derivatives zero), so the valve never reverses and there is no p
 """
 import math
 
+import numpy as np
+
 from numba import njit
 
 from alpc.model import layout as L
@@ -37,13 +39,8 @@ def _row_value(table, slopes, row, s, grid, ns):
         return table[base + ns - 1]
     if s <= grid[0]:
         return table[base]
-    lo, hi = 0, ns - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if grid[mid] <= s:
-            lo = mid
-        else:
-            hi = mid
+    lo = np.searchsorted(grid[:ns], s, side="right") - 1  # grid[lo] <= s < grid[lo + 1]
+    hi = lo + 1
     return _hermite(grid[lo], grid[hi], table[base + lo], table[base + hi], slopes[base + lo], slopes[base + hi], s)
 
 

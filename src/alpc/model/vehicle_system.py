@@ -40,13 +40,8 @@ def cycle_lookup(t, cycle, n):
         return cycle[n], cycle[2 * n], cycle[3 * n]
     if t >= times[n - 1]:
         return cycle[2 * n - 1], 0.0, cycle[4 * n - 1]
-    lo, hi = 0, n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if times[mid] <= t:
-            lo = mid
-        else:
-            hi = mid
+    lo = np.searchsorted(times, t, side="right") - 1  # times[lo] <= t < times[lo + 1]
+    hi = lo + 1
     w = (t - times[lo]) / (times[hi] - times[lo])
     v = cycle[n + lo] + w * (cycle[n + hi] - cycle[n + lo])
     a = cycle[2 * n + lo] + w * (cycle[2 * n + hi] - cycle[2 * n + lo])
