@@ -87,6 +87,14 @@ def test_map_is_kept_keyed_and_rebuilt_when_its_parameters_change(car, tmp_path,
     M._memo.clear()
     M.convertor_map(car.with_values({"tank.volume": 0.1}, origin="test"))
     assert len(built) == 1
+    # the car's gear, wheel and a set pressure within the same R10 step are not the convertor's
+    for change in ({"drivetrain.gear_ratio": 9.5}, {"vehicle.wheel_radius": 0.31},
+                   {"regulator.max_set_pressure": 0.85e6}, {"tank.initial_pressure": 25e6}):
+        M.convertor_map(car.with_values(change, origin="test"))
+    assert len(built) == 1
+    M.convertor_map(car.with_values({"regulator.max_set_pressure": 1.1e6}, origin="test"))  # rows to 1.25 MPa
+    assert len(built) == 2
+    built.pop()
     M.convertor_map(car.with_values({"convertor.stroke": 0.4}, origin="test"))
     assert built[-1] == 0.4 and len(built) == 2
     M._memo.clear()
@@ -94,3 +102,11 @@ def test_map_is_kept_keyed_and_rebuilt_when_its_parameters_change(car, tmp_path,
         path.write_bytes(path.read_bytes()[:-10])  # cut short
     M.convertor_map(car)
     assert len(built) == 3
+
+
+@pytest.mark.parametrize("set_pressure, top", [(1e6, 1e6), (0.9e6, 1e6), (1.1e6, 1.25e6), (1.25e6, 1.25e6),
+                                               (3.2e6, 4e6), (0.099e6, 0.1e6), (0.7e6, 0.8e6)])
+def test_top_pressure_is_the_next_r10_preferred_number(car, set_pressure, top):
+    """Oracle: ISO 3's R10 series (1, 1.25, 1.6, 2, 2.5, 3.15, 4, 5, 6.3, 8 x 10^k): the map's top
+    row is the first of them at or above the regulator's maximum set pressure, exactly."""
+    assert M.top_pressure(car.with_values({"regulator.max_set_pressure": set_pressure}, origin="test")) == top

@@ -17,6 +17,12 @@ Each supply-pressure row's points, sorted by delivery pressure, are extended to 
 pressure (zero flow, extrapolated linearly from the two slowest points) and resampled onto a
 normalised pressure grid ``s = p_u / p_u,stall``, so every row has the same columns; a row of zero
 flow at the supply pressure that just balances the piston's static friction closes the map below.
+
+The map is the convertor's, not the car's: its speeds are set by the piston's speed (a motor
+speed delivers a piston speed through the convertor's own oil area and motor displacement) and
+its rows by a preferred number (ISO 3, R10) at or above the regulator's maximum set pressure, so
+a design search over the tank, the regulator's set pressure within one step of the series, the
+gear ratio, the wheel or the driver shares one map per convertor.
 """
 from __future__ import annotations
 
@@ -29,11 +35,17 @@ import numpy as np
 from alpc import caches
 from alpc.model import layout as L
 
-#: fractions of :attr:`convertor.max_set_pressure` of the map's supply-pressure rows (gauge)
+#: fractions of the map's top pressure (:func:`top_pressure`) of its supply-pressure rows (gauge)
 PRESSURE_FRACTIONS = (0.05, 0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0)
-#: the motor speeds of each row, as fractions of the speed at :data:`TOP_SPEED`
+#: the motor speeds of each row, as fractions of the speed that moves the piston at :data:`TOP_PISTON_SPEED`
 SPEED_FRACTIONS = (0.005, 0.01, 0.02, 0.04, 0.07, 0.1, 0.15, 0.2, 0.3, 0.4, 0.55, 0.7, 0.85, 1.0)
-TOP_SPEED = 40.0  # [m/s] vehicle speed of the fastest map point (above every shipped cycle's peak)
+#: [m/s] piston speed of the fastest map point: above what the air valve lets any shipped
+#: convertor reach (its points at the two fastest speeds are starved), so each row reaches its
+#: lowest delivery pressure
+TOP_PISTON_SPEED = 5.4
+#: ISO 3's R10 preferred numbers: the map's top pressure is the first of them x 10^k at or above
+#: the regulator's maximum set pressure (so nearby set pressures share a map)
+R10 = (1.0, 1.25, 1.6, 2.0, 2.5, 3.15, 4.0, 5.0, 6.3, 8.0)
 SETTLING_REVERSALS = 4  # reversals left out before averaging (the accumulator and line settle) [A]
 AVERAGED_CYCLES = 2  # complete cycles averaged per point (4 reversals)
 HELD_INERTIA = 1e7  # [kg m^2] the motor's inertia in a map run: its speed is held over every stroke
@@ -42,9 +54,9 @@ HELD_INERTIA = 1e7  # [kg m^2] the motor's inertia in a map run: its speed is he
 S_GRID = tuple(float(v) for v in 1.0 - np.linspace(1.0, 0.0, 41) ** 2) + (1.1,)
 #: the colder supply temperature of the probes that measure how the map scales with it, below ambient [K]
 PROBE_COOLING = 20.0
-#: the probes: (fraction of regulator.max_set_pressure, index into SPEED_FRACTIONS)
+#: the probes: (fraction of the top pressure, index into SPEED_FRACTIONS)
 PROBES = ((0.3, 10), (0.6, 10), (1.0, 10))
-MAP_VERSION = 3  # changes when the map's recipe does, so older cached maps are rebuilt
+MAP_VERSION = 4  # changes when the map's recipe does, so older cached maps are rebuilt
 RTOL = 1e-6
 
 
@@ -162,9 +174,26 @@ def map_point(pset, supply_gauge: float, speed: float, temperature: float | None
 
 
 def speeds(pset) -> np.ndarray:
-    """[rad/s] the motor speeds of each row (the vehicle's :data:`TOP_SPEED` times the fractions)."""
-    top = TOP_SPEED * pset["drivetrain.gear_ratio"] / pset["vehicle.wheel_radius"]
-    return top * np.asarray(SPEED_FRACTIONS)
+    """[rad/s] the motor speeds of each row: the fractions of the speed at which the motor draws
+    what the piston delivers at :data:`TOP_PISTON_SPEED` (the convertor's own oil area and motor
+    displacement; the car's gear and wheel do not enter)."""
+    from alpc.model.derived import derived_quantities
+
+    d = derived_quantities(map_parameters(pset, top_pressure(pset)))
+    return TOP_PISTON_SPEED * d["A_h2"] / d["D_m"] * np.asarray(SPEED_FRACTIONS)
+
+
+def top_pressure(pset) -> float:
+    """[Pa gauge] the map's top supply-pressure row: the first R10 preferred number (x 10^k Pa) at
+    or above ``regulator.max_set_pressure``, the highest pressure the regulator sets (1 MPa for
+    1 MPa, 1.25 MPa for 1.1 MPa)."""
+    p_max = float(pset["regulator.max_set_pressure"])
+    decade = 10.0 ** math.floor(math.log10(p_max))
+    for step in R10 + (10.0,):
+        top = float(f"{step * decade:.6g}")  # 1.25e6, not 1.2500000000000002e6
+        if top >= p_max * (1.0 - 1e-12):
+            return top
+    raise AssertionError("unreachable: the series ends at 10 x its decade")
 
 
 def zero_flow_pressure(pset) -> float:
@@ -201,8 +230,8 @@ def parts(pset) -> dict:
     from alpc.numba_cache import sources_digest
 
     return {"kind": "mean-value-map", "version": MAP_VERSION,
-            "convertor": [float(v) for v in pack(map_parameters(pset, pset["regulator.max_set_pressure"]))],
-            "max_set_pressure": pset["regulator.max_set_pressure"], "speeds": [float(v) for v in speeds(pset)],
+            "convertor": [float(v) for v in pack(map_parameters(pset, top_pressure(pset)))],
+            "top_pressure": top_pressure(pset), "speeds": [float(v) for v in speeds(pset)],
             "pressures": PRESSURE_FRACTIONS, "s": S_GRID, "settling": SETTLING_REVERSALS,
             "cycles": AVERAGED_CYCLES, "rtol": RTOL, "sources": sources_digest()}
 
@@ -212,7 +241,7 @@ def build_map(pset) -> ConvertorMap:
     detailed runs."""
     from alpc.version import __version__
 
-    p_max = pset["regulator.max_set_pressure"]
+    p_max = top_pressure(pset)
     rows, stall, flow, air, points = [zero_flow_pressure(pset)], [0.0], [np.zeros(len(S_GRID))], [None], []
     steps = 0
     for fraction in PRESSURE_FRACTIONS:
@@ -250,7 +279,7 @@ def pace_exponent(pset, table: ConvertorMap) -> tuple[float, list]:
     cold = table.temperature - PROBE_COOLING
     found, probes = [], []
     for fraction, k in PROBES:
-        p_s, w = fraction * pset["regulator.max_set_pressure"], float(speeds(pset)[k])
+        p_s, w = fraction * top_pressure(pset), float(speeds(pset)[k])
         pu, q, _, _ = map_point(pset, p_s, w, temperature=cold)
         lo, hi = 0.0, 1.0
         for _ in range(30):  # the pressure falls with the exponent (more flow from the same pressures)
