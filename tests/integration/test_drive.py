@@ -69,6 +69,16 @@ def test_energy_chain_is_ordered_and_the_wheel_balance_closes(wltc1):
     assert abs(s["wheel_balance_error"]) < 5e-3
 
 
+def test_delivery_pressure_max_is_the_highest_recorded_line_pressure(wltc1):
+    """Oracle: the recorded signal (the summary's maximum is over the samples it was given) and
+    statics: the line cannot rise above the convertor's stall pressure n p_set,max (gauge) at the
+    highest set pressure, nor above the relief valve's cracking pressure plus its override."""
+    s = wltc1.summary()
+    assert s["delivery_pressure_max"] == pytest.approx(np.max(wltc1["delivery_pressure"]) / 1e6, rel=1e-12)
+    pset = wltc1.parameters
+    assert 1.0 < s["delivery_pressure_max"] < pset["convertor.area_ratio"] * pset["regulator.max_set_pressure"] / 1e6
+
+
 def test_regulator_holds_the_set_pressure_within_its_band(wltc1):
     """Oracle: the droop law: while the tank is above the set pressure and the command is steady
     (the line's time constant is below a millisecond), p_set - band <= p_s (gauge) <= p_set (+1 kPa)."""

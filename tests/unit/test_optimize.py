@@ -144,6 +144,9 @@ def _spec(**tables):
     ({"parameters": {"convertor.area_ratio": {"min": 0.5, "max": 14}}}, r"convertor.area_ratio"),
     ({"optimize": {"method": "ga"}}, r"method = 'ga' does not fit 2 objective"),
     ({"optimize": {"method": "cmaes"}}, r"method = 'cmaes' must be one of"),
+    ({"parameters": {"convertor.stroke": {"values": ["300 mm"]}}}, r"at least two different values"),
+    ({"parameters": {"convertor.stroke": {"min": "0.2 m", "max": "0.5 m", "points": 3}}}, r"points is for a grid"),
+    ({"parameters": {"convertor.stroke": {"values": ["300 mm", "3 kg"]}}}, r"convertor.stroke"),
 ])
 def test_bad_spec_is_one_clear_error(tables, message):
     """Oracle: each bad input of the issue gives a ScenarioError/ParameterError naming it."""
@@ -187,3 +190,27 @@ def test_nsga3_on_four_objective_dtlz2_reaches_the_unit_sphere():
     radius = np.sqrt((outcome.F[outcome.front] ** 2).sum(axis=1))
     assert abs(np.median(radius) - 1.0) < 0.03
     assert radius.min() >= 1.0 - 1e-9
+
+
+def test_a_catalogue_parameter_takes_only_its_values_and_the_search_finds_the_best():
+    """Oracle: the spec's values (pint: 300 mm = 0.3 m) and an analytic problem: f = (x - 0.37)^2
+    over the catalogue {0.2, 0.3, 0.4, 0.5} is least at 0.4 (|0.4 - 0.37| < |0.3 - 0.37|). Every
+    design the GA proposes is one of the values exactly, each value's bin maps back to it, and the
+    chosen design is 0.4."""
+    from alpc.studies.optimize import from_unit, to_unit
+
+    spec = _spec(parameters={"convertor.stroke": {"values": ["500 mm", "300 mm", "0.2 m", "400 mm", "300 mm"]}})
+    (r,) = spec.parameters
+    assert r.values == (0.2, 0.3, 0.4, 0.5) and (r.low, r.high) == (0.2, 0.5)
+    assert [from_unit(r, u) for u in (0.0, 0.24, 0.26, 0.74, 0.76, 1.0)] == [0.2, 0.2, 0.3, 0.4, 0.5, 0.5]
+    assert all(from_unit(r, to_unit(r, v)) == v for v in r.values)
+    seen = []
+
+    def f(generation, designs):
+        seen.extend(d["convertor.stroke"] for d in designs)
+        return pd.DataFrame({"f": [(d["convertor.stroke"] - 0.37) ** 2 for d in designs], "status": "ok"})
+
+    outcome = optimise(Problem(spec.parameters, (Objective("f", "min"),), method="ga", population=8,
+                               generations=4), f)
+    assert set(seen) <= set(r.values) and len(set(seen)) > 1
+    assert outcome.evaluations.iloc[outcome.chosen]["f"] == pytest.approx(0.03 ** 2, rel=1e-9)

@@ -68,6 +68,8 @@ METRICS: tuple[Metric, ...] = (
     Metric("air_mass_used", "kg", "air mass taken from the tank", "air used"),
     Metric("air_mass_per_distance", "g/km", "air taken from the tank per km", "air per km"),
     Metric("tank_pressure_end_gauge", "MPa gauge", "tank pressure at the end", "tank pressure at the end"),
+    Metric("delivery_pressure_max", "MPa gauge", "highest pressure of the HP line (motor inlet), gauge: what the "
+           "line, the motor and the relief valve are rated for"),
     Metric("tank_temperature_min", "K", "lowest temperature of the tank air"),
     Metric("tank_wall_temperature_min", "K", "lowest temperature of the tank's wall"),
     Metric("regulator_outlet_temperature_min", "K", "lowest temperature of the air after the regulator"),
@@ -142,6 +144,8 @@ class DriveStatistics:
             "supply_pressure_abs", "road_grade")
     #: the signals whose lowest value the summary reports (as ``<name>_min``)
     MINIMA = ("tank_temperature", "tank_wall_temperature", "regulator_outlet_temperature", "supply_temperature")
+    #: the signals whose highest value the summary reports (as ``<name>_max``, in MPa gauge)
+    MAXIMA = ("delivery_pressure",)
 
     def __init__(self, pset, scenario):
         self.pset, self.scenario = pset, scenario
@@ -150,6 +154,7 @@ class DriveStatistics:
         self.first: dict[str, float] = {}
         self.last: dict[str, float] = {}
         self.minima = {name: math.inf for name in self.MINIMA}
+        self.maxima = {name: -math.inf for name in self.MAXIMA}
         self.kept_samples = 0
         self.reason = "cycle_done"
 
@@ -165,6 +170,8 @@ class DriveStatistics:
         self.last = {name: float(values[-1]) for name, values in signals.items()}
         for name in self.MINIMA:
             self.minima[name] = min(self.minima[name], float(np.min(signals[name])))
+        for name in self.MAXIMA:
+            self.maxima[name] = max(self.maxima[name], float(np.max(signals[name])))
         self.kept_samples = sum(len(a) for a in self.t)
 
     def _arrays(self, extra=()):
@@ -215,6 +222,7 @@ class DriveStatistics:
             "air_mass_used": air_used,
             "air_mass_per_distance": air_used * 1e3 / distance if distance > 0 else None,
             "tank_pressure_end_gauge": (self.last["tank_pressure_abs"] - pset["ambient.pressure"]) / 1e6,
+            **{f"{name}_max": value / 1e6 for name, value in self.maxima.items()},
             **{f"{name}_min": value for name, value in self.minima.items()},
         }
         out.update({name: value / 1e3 for name, value in acc["stages"].items()})

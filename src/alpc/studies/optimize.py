@@ -38,13 +38,22 @@ GENERATIONS_DIR = "generations"
 
 
 def from_unit(r: ParameterRange, u: float) -> float:
-    """A point u in [0, 1] -> the parameter's value [SI] (log-uniform for scale = "log")."""
+    """A point u in [0, 1] -> the parameter's value [SI] (log-uniform for scale = "log"). A
+    catalogue (``values``: standard bores, strokes, tank sizes) splits [0, 1] into as many equal
+    bins, one value each, as pymoo rounds an integer variable: the search stays continuous, each
+    design is one of the values."""
+    if r.values is not None:
+        k = len(r.values)
+        return float(r.values[min(max(int(u * k), 0), k - 1)])
     value = r.low * (r.high / r.low) ** u if r.scale == "log" else r.low + u * (r.high - r.low)
     return float(min(max(value, r.low), r.high))
 
 
 def to_unit(r: ParameterRange, value: float) -> float:
-    """Inverse of :func:`from_unit`."""
+    """Inverse of :func:`from_unit` (a catalogue's value -> its bin's centre, the nearest value's)."""
+    if r.values is not None:
+        k = int(np.argmin(np.abs(np.asarray(r.values, float) - value)))
+        return (k + 0.5) / len(r.values)
     if r.scale == "log":
         return math.log(value / r.low) / math.log(r.high / r.low)
     return (value - r.low) / (r.high - r.low)

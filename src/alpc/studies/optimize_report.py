@@ -150,7 +150,10 @@ def plot_parallel(spec, outcome):
     front = outcome.evaluations.iloc[outcome.front]
     axes_names, columns = [], []
     for r in spec.parameters:  # each axis from the range's low end (0) to its high end (1), with units
-        axes_names.append(f"{r.name}\n0: {_quantity(r.name, r.low)}\n1: {_quantity(r.name, r.high)}")
+        if r.values is not None:  # a catalogue: its values at the centres of equal bins
+            axes_names.append(f"{r.name}\n{len(r.values)} values:\n{_quantity(r.name, r.low)} .. {_quantity(r.name, r.high)}")
+        else:
+            axes_names.append(f"{r.name}\n0: {_quantity(r.name, r.low)}\n1: {_quantity(r.name, r.high)}")
         columns.append(np.array([to_unit(r, v) for v in front[parameter_column(r.name)]]))
     F = outcome.F[outcome.front]
     scaled = 1.0 - normalise(F, F.min(axis=0), F.max(axis=0))

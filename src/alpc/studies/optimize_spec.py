@@ -159,15 +159,28 @@ def parse_constraints(table, origin: str, units=METRIC_UNITS) -> tuple[Constrain
 
 
 def parse_parameters(base: ParameterSet, table, origin: str) -> tuple[ParameterRange, ...]:
-    """``[parameters]`` min/max ranges (``scale`` optional), checked by the sweep spec's parser."""
+    """``[parameters]`` min/max ranges (``scale`` optional) or catalogues (``values``: the design
+    takes one of them, e.g. standard strokes), checked by the sweep spec's parser."""
     if not isinstance(table, dict) or not table:
         raise ScenarioError(f"{origin} has no [parameters]; the search needs at least one "
                             f"{{ min = ..., max = ... }} range")
     ranges = []
     for name, entry in _flatten(table, origin).items():
-        if isinstance(entry, dict) and ("values" in entry or "points" in entry):
-            raise ScenarioError(f"{origin} [parameters] {name}: the optimiser searches a continuous range; "
-                                f"write {{ min = ..., max = ... }} without values or points")
+        where = f"{origin} [parameters] {name}"
+        if isinstance(entry, dict) and "points" in entry:
+            raise ScenarioError(f"{where}: points is for a grid sweep; the optimiser searches "
+                                f"{{ min = ..., max = ... }} or a catalogue {{ values = [...] }}")
+        if isinstance(entry, dict) and "values" in entry:
+            r = parse_range(base, name, entry, origin, "list")
+            if any(isinstance(v, str) for v in r.values):
+                raise ScenarioError(f"{where}: values = {entry['values']!r} must be quantities (a catalogue "
+                                    f"of sizes such as [\"300 mm\", \"400 mm\"]), not choices")
+            values = tuple(sorted(set(float(v) for v in r.values)))
+            if len(values) < 2:
+                raise ScenarioError(f"{where}: values = {entry['values']!r} must hold at least two different "
+                                    f"values (one value is not a search: put it in the base set)")
+            ranges.append(ParameterRange(name, low=values[0], high=values[-1], values=values))
+            continue
         ranges.append(parse_range(base, name, entry, origin, "lhs"))
     return tuple(ranges)
 
