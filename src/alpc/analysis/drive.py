@@ -107,13 +107,12 @@ def tank_limit_pressure(pset) -> float:
 def cold_time(t, tank_temperature, tank_pressure_abs, outlet_temperature, supply_pressure_abs, pset):
     """[s] the first time the tank gas is below tank.min_temperature, or the tank gas or the
     regulated air is within :data:`DEW_MARGIN` of air's dew line, or None."""
-    from alpc.physics.tank_wall import dew_temperature
+    from alpc.physics.tank_wall import dew_temperatures as dew
 
-    dew = np.vectorize(dew_temperature)
     tank_temperature = np.asarray(tank_temperature, float)
     cold = (tank_temperature < pset["tank.min_temperature"]) \
-        | (tank_temperature < dew(np.asarray(tank_pressure_abs, float)) + DEW_MARGIN) \
-        | (np.asarray(outlet_temperature, float) < dew(np.asarray(supply_pressure_abs, float)) + DEW_MARGIN)
+        | (tank_temperature < dew(np.ascontiguousarray(tank_pressure_abs, float)) + DEW_MARGIN) \
+        | (np.asarray(outlet_temperature, float) < dew(np.ascontiguousarray(supply_pressure_abs, float)) + DEW_MARGIN)
     hits = np.nonzero(cold)[0]
     return float(t[hits[0]]) if len(hits) else None
 

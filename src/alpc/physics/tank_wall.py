@@ -16,6 +16,7 @@ sqrt(dT^2 + (0.5 K)^2) so that h stays smooth through dT = 0 (Ra^(1/6) has no sl
 """
 import math
 
+import numpy as np
 from numba import njit
 
 from alpc.physics.real_gas import CRITICAL_PRESSURE, CRITICAL_TEMPERATURE, real_gas_properties
@@ -112,6 +113,16 @@ def dew_temperature(pressure):
         return CRITICAL_TEMPERATURE
     x = math.log(max(pressure, 1e3))
     return 1.0 / (DEW_LINE[2] + x * (DEW_LINE[1] + x * DEW_LINE[0]))
+
+
+@njit(cache=True)
+def dew_temperatures(pressures):
+    """[K] :func:`dew_temperature` of each of ``pressures`` [Pa abs] (an array, compiled: a drive's
+    end is checked on every sample)."""
+    out = np.empty(len(pressures))
+    for i in range(len(pressures)):
+        out[i] = dew_temperature(pressures[i])
+    return out
 
 
 @njit(cache=True)
