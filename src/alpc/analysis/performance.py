@@ -10,7 +10,10 @@ vehicle test codes report them, each a drive of the car on a full tank:
 
 Every number of :data:`METRICS` is in ``performance.json``; a speed is in km/h, a grade in % (100
 rise/run), a time in s. The drives themselves are run by ``alpc performance``
-(:mod:`alpc.cli.performance`); this module holds their cycles and reads their speed traces.
+(:mod:`alpc.cli.performance`); this module holds their cycles and reads their speed traces. The
+full-command drive's numbers (:data:`ACCELERATION_METRICS`, read by :func:`full_command_metrics`)
+are also the columns of a car's sweep with ``[drive] acceleration = true``
+(:mod:`alpc.studies.acceleration`, docs/drive.md#optimising-a-car).
 """
 from __future__ import annotations
 
@@ -28,6 +31,7 @@ HOLD_TIME = 60.0                     # [s]
 GRADE_SPEED = 20.0                   # [km/h]
 GRADE_RESOLUTION = 0.25              # [%]
 MAX_GRADE_PERCENT = 30.0             # [%] the steepest grade a cycle may carry (parameters.cycles.MAX_GRADE)
+FULL_COMMAND_STEP = 0.1              # [s] between the full-command drive's stored samples
 
 METRICS: tuple[Metric, ...] = (
     Metric("acceleration_time_30", "s", "time from rest to 30 km/h at full command, flat road, full tank"),
@@ -36,6 +40,10 @@ METRICS: tuple[Metric, ...] = (
     Metric("gradeability", "%", "steepest grade (100 rise/run) on which the car holds 20 km/h for 60 s, full tank"),
     Metric("gradeability_angle", "deg", "the same grade as an angle"),
 )
+#: The numbers of the full-command drive alone: a car sweep's extra columns with ``[drive]
+#: acceleration = true`` (NaN there where this module's value is None: a speed never reached).
+ACCELERATION_METRICS: tuple[Metric, ...] = tuple(m for m in METRICS if m.name in (
+    "acceleration_time_30", "acceleration_time_50", "top_speed"))
 
 
 def full_command_cycle():
@@ -44,6 +52,18 @@ def full_command_cycle():
     v = FULL_COMMAND_SPEED * KMH
     return DriveCycle("full command", np.array([0.0, 0.5, FULL_COMMAND_DURATION]), np.array([0.0, v, v]),
                       (f"a reference of {FULL_COMMAND_SPEED:g} km/h from 0.5 s on: the driver's command is full",))
+
+
+def full_command_metrics(t, v) -> dict:
+    """The numbers of :data:`ACCELERATION_METRICS` from the full-command drive's time [s] and
+    speed [m/s]: ``acceleration_time_30``, ``acceleration_time_50`` [s] (None when the speed is
+    never reached) and ``top_speed`` [km/h]; and ``top_speed_window`` (start, end) [s]."""
+    t, v = np.asarray(t, float), np.asarray(v, float)
+    out: dict = {f"acceleration_time_{int(s)}": time_to(t, v, s * KMH) for s in ACCELERATION_TARGETS}
+    top, top_start = held_speed(t, v)
+    out["top_speed"] = top / KMH
+    out["top_speed_window"] = (top_start, top_start + HOLD_TIME)
+    return out
 
 
 def hold_cycle(grade_percent: float):

@@ -30,17 +30,18 @@ def run_tests(pset, on_drive=None) -> dict:
     from alpc.analysis import performance as P
     from alpc.models.car import DriveScenario
     from alpc.simulation import simulate
+    from alpc.studies.acceleration import full_command_drive
 
     def drive(name, cycle, stops, initial_speed=0.0):
         if on_drive is not None:
             on_drive(name)
-        return simulate(pset, DriveScenario(cycle, 1, output_step=0.1, stops=stops, initial_speed=initial_speed))
+        return simulate(pset, DriveScenario(cycle, 1, output_step=P.FULL_COMMAND_STEP, stops=stops,
+                                            initial_speed=initial_speed))
 
-    full = drive("full command", P.full_command_cycle(), False)
-    t, v = full.t, full["vehicle_speed"]
-    out: dict = {f"acceleration_time_{int(s)}": P.time_to(t, v, s * P.KMH) for s in P.ACCELERATION_TARGETS}
-    top, top_start = P.held_speed(t, v)
-    out["top_speed"] = top / P.KMH
+    if on_drive is not None:
+        on_drive("full command")
+    full, out = full_command_drive(pset)  # the acceleration drive of a sweep with [drive] acceleration = true
+    top_start, _ = out.pop("top_speed_window")
     drives = {"full command": full}
 
     def holds(grade):  # within the lower band for the whole hold (SAE J2951's band, as a range run ends)

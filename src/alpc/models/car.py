@@ -59,7 +59,11 @@ class DriveScenario:
     ``output_step`` [s] between stored samples, ``rtol`` and ``atol`` (relative to each state's
     scale), ``max_steps`` per cycle; ``drive_on = False`` shuts the regulator and the brakes (a
     coast-down from ``initial_speed`` [m/s]); ``stops = False`` drives the cycles to their end even
-    where the car cannot follow (the performance tests' full-command drives)."""
+    where the car cannot follow (the performance tests' full-command drives); ``acceleration = True``
+    makes each design of a sweep (optimisation, sensitivity study) of this scenario also drive the
+    performance tests' full-command drive on a full tank, its row gaining
+    ``acceleration_time_30``, ``acceleration_time_50`` and ``top_speed``
+    (:mod:`alpc.studies.acceleration`); :func:`alpc.simulate` runs the drive alone."""
 
     cycle: str | DriveCycle = "wltc-class1"
     repeat: int | str = 1
@@ -70,6 +74,7 @@ class DriveScenario:
     drive_on: bool = True
     initial_speed: float = 0.0
     stops: bool = True
+    acceleration: bool = False
     loaded_cycle: DriveCycle = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -97,6 +102,8 @@ class DriveScenario:
         if not (isinstance(self.initial_speed, (int, float)) and math.isfinite(self.initial_speed)
                 and 0.0 <= self.initial_speed <= 100.0):
             raise ScenarioError(f"drive initial_speed = {self.initial_speed!r} must be from 0 to 100 m/s")
+        if not isinstance(self.acceleration, bool):
+            raise ScenarioError(f"drive acceleration = {self.acceleration!r} must be true or false")
 
     @property
     def duration(self) -> float:
@@ -104,13 +111,19 @@ class DriveScenario:
         return math.nan if self.repeat == "until-empty" else self.loaded_cycle.duration * int(self.repeat)
 
     def to_dict(self) -> dict:
-        return {"kind": "drive", "cycle": self.cycle, "repeat": self.repeat, "output_step": self.output_step,
-                "rtol": self.rtol, "atol": self.atol, "max_steps": self.max_steps, "drive_on": self.drive_on,
-                "initial_speed": self.initial_speed, "stops": self.stops}
+        """The scenario's fields (a sweep's fingerprint); ``acceleration`` only when on, so the
+        fingerprint of a sweep without it is the one it had before the key existed."""
+        out = {"kind": "drive", "cycle": self.cycle, "repeat": self.repeat, "output_step": self.output_step,
+               "rtol": self.rtol, "atol": self.atol, "max_steps": self.max_steps, "drive_on": self.drive_on,
+               "initial_speed": self.initial_speed, "stops": self.stops}
+        if self.acceleration:
+            out["acceleration"] = True
+        return out
 
     def describe(self) -> str:
-        """What one run is, for a console line: "drive wltc-class1 x 1"."""
-        return f"drive {self.cycle} x {self.repeat}"
+        """What one run is, for a console line: "drive wltc-class1 x 1" (and "+ the acceleration
+        test" with ``acceleration``)."""
+        return f"drive {self.cycle} x {self.repeat}" + (" + the acceleration test" if self.acceleration else "")
 
     def command_options(self) -> list[str]:
         """The ``alpc simulate`` options that run this scenario again."""
@@ -124,14 +137,14 @@ class DriveScenario:
     def __reduce__(self):  # pickled by its fields (the loaded cycle travels with it, arrays and all)
         return (_drive_scenario, (self.loaded_cycle if self.cycle == self.loaded_cycle.name else self.cycle,
                                   self.repeat, self.output_step, self.rtol, self.atol, self.max_steps, self.drive_on,
-                                  self.initial_speed, self.stops))
+                                  self.initial_speed, self.stops, self.acceleration))
 
 
 def _drive_scenario(*fields):
     return DriveScenario(*fields)
 
 
-TABLE_KEYS = ("cycle", "repeat", "output_step", "rtol")
+TABLE_KEYS = ("cycle", "repeat", "output_step", "rtol", "acceleration")
 
 
 def parse_table(table, origin: str, duration: float | None = None) -> DriveScenario:
@@ -156,10 +169,14 @@ def parse_table(table, origin: str, duration: float | None = None) -> DriveScena
     if not 0.0 < step <= 10.0:
         raise ScenarioError(f"{origin} [drive] output_step = {step:g} s must be > 0 s and <= 10 s")
     repeat = parse_repeat(table.get("repeat", 1), f"{origin} [drive] repeat")
+    acceleration = table.get("acceleration", False)
+    if not isinstance(acceleration, bool):
+        raise ScenarioError(f"{origin} [drive] acceleration = {acceleration!r} must be true or false (a TOML "
+                            f"boolean, unquoted): true drives every design's acceleration test too")
     cycle = str(table.get("cycle", "wltc-class1"))
     load_cycle(cycle, f"{origin} [drive] cycle")  # refused naming the spec's key, before the scenario
     try:
-        return DriveScenario(cycle, repeat, step, float(rtol))
+        return DriveScenario(cycle, repeat, step, float(rtol), acceleration=acceleration)
     except ScenarioError as exc:  # said again about the key as written
         if exc.field in table:
             raise exc.as_written(f"{origin} [drive] {exc.field}", repr(table[exc.field])) from None

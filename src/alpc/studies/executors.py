@@ -41,19 +41,30 @@ def evaluate_design(task: DesignTask) -> dict[str, Any]:
     """Simulate one design (the model its scenario is for) and compute its metric row; the
     per-design function of every path. Never raises for a failed run: the error text goes into the
     outcome, and a run whose summary has a ``note`` (a convertor without a complete cycle: a
-    stalled motor, or a run too short) says it in the message."""
+    stalled motor, or a run too short) says it in the message. A drive with ``acceleration``
+    (``[drive] acceleration = true``) is followed by the design's full-command drive
+    (:func:`alpc.studies.acceleration.acceleration_metrics`), whose numbers join the row; if that
+    drive fails, the design is failed with the drive's metrics kept."""
     warm_up(model_of_scenario(task.scenario))
     started = time.perf_counter()
+    values: dict = {}
+    stage = ""
     try:
-        result = simulate(task.design.parameter_set(), task.scenario)
+        pset = task.design.parameter_set()
+        result = simulate(pset, task.scenario)
         values = result.metrics()
         status, message = "ok", ""
         note = result.summary().get("note")
         if note:
             message = note + "; window metrics are NaN"
+        if getattr(task.scenario, "acceleration", False):
+            from alpc.studies.acceleration import acceleration_metrics
+
+            stage = "the acceleration test: "
+            values = {**values, **acceleration_metrics(pset)}
     except Exception as exc:  # the run is kept as data, with its error
-        values, status = {}, "failed"
-        message = " ".join(f"{type(exc).__name__}: {exc}".split())
+        status = "failed"
+        message = stage + " ".join(f"{type(exc).__name__}: {exc}".split())
     return {"metrics": {k: float(v) for k, v in values.items()}, "status": status, "message": message,
             "wall_s": time.perf_counter() - started}
 

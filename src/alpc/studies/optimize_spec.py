@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from alpc.analysis.design_metrics import METRIC_UNITS
+from alpc.analysis.performance import ACCELERATION_METRICS
 from alpc.errors import ScenarioError
 from alpc.io.files import read_config
 from alpc.parameters import ParameterSet
@@ -34,6 +35,8 @@ _CONSTRAINT = re.compile(r"^\s*(<=|>=)\s*(.+?)\s*$")
 #: already 10^5 runs, the limit of designs of any study, MAX_DESIGNS).
 MAX_POPULATION = 10_000
 MAX_GENERATIONS = 10_000
+#: the metrics of a car design's acceleration test, there only with ``[drive] acceleration = true``
+ACCELERATION_UNITS: dict[str, str] = {m.name: m.unit for m in ACCELERATION_METRICS}
 
 
 @dataclass(frozen=True)
@@ -84,6 +87,10 @@ def check_metric(name, where: str, units=METRIC_UNITS) -> str:
     or one of ``units`` (the scenario's own, e.g. a drive's)."""
     if isinstance(name, str):
         name = metric_name(name, where)  # an old name, read for one more release
+    if isinstance(name, str) and name not in units and name in ACCELERATION_UNITS:
+        raise ScenarioError(f"{where}: {name} is a number of the car's acceleration test, which a design drives "
+                            f"only with acceleration = true in [drive]; set acceleration = true in [drive] "
+                            f"(with a car's base set, such as city-car)")
     if not isinstance(name, str) or name not in units:
         raise ScenarioError(f"{where}: unknown metric {name!r}{suggest_metric(str(name), units)}")
     return name

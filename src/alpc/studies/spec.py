@@ -241,8 +241,15 @@ def _load_base(ref, origin: str, folder: Path) -> ParameterSet:
 
 def metrics_of(scenario) -> tuple:
     """The metric columns of a scenario's designs as (name, unit, meaning): the tabular metrics of
-    the catalogue of the model the scenario is for (``alpc.models``)."""
-    return tuple((m.name, m.unit, m.meaning) for m in model_of_scenario(scenario).tabular_metrics())
+    the catalogue of the model the scenario is for (``alpc.models``), then, for a drive with
+    ``acceleration`` (``[drive] acceleration = true``), those of its full-command drive
+    (:data:`alpc.analysis.performance.ACCELERATION_METRICS`)."""
+    metrics = model_of_scenario(scenario).tabular_metrics()
+    if getattr(scenario, "acceleration", False):
+        from alpc.analysis.performance import ACCELERATION_METRICS
+
+        metrics += ACCELERATION_METRICS
+    return tuple((m.name, m.unit, m.meaning) for m in metrics)
 
 
 def metric_units(scenario) -> dict[str, str]:
