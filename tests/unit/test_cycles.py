@@ -2,6 +2,7 @@
 refusals. Oracles: UN GTR No. 15 (WLTC), UN ECE R83 (NEDC), US EPA 40 CFR 86/600 (UDDS, HWFET)
 duration, distance and top speed, each to 0.5 %; refusals must name the row and the column."""
 import json
+import math
 
 import numpy as np
 import pytest
@@ -162,3 +163,41 @@ def test_performance_helpers_on_known_traces():
     v[(t > 100) & (t < 105)] = 18.0
     assert held_speed(t, v)[0] == pytest.approx(18.0)
     assert held_speed(t, v, hold=30.0)[0] == pytest.approx(20.0)
+
+
+def test_full_command_metrics_on_a_known_trace_and_nan_in_a_sweep_row(monkeypatch):
+    """Oracle: a trace with a known answer: v = t / 3 m/s capped at 12 m/s (43.2 km/h) reaches
+    30 km/h at 25 s (1e-12), never 50 km/h (None; NaN in the sweep row, so an objective on it
+    makes the design infeasible), and holds 43.2 km/h for 60 s (1e-12)."""
+    from alpc.analysis.performance import full_command_metrics
+    from alpc.studies import acceleration
+
+    t = np.arange(0.0, 240.0 + 1e-9, 0.1)
+    v = np.minimum(t / 3.0, 12.0)
+    numbers = full_command_metrics(t, v)
+    assert numbers["acceleration_time_30"] == pytest.approx(25.0, rel=1e-12)
+    assert numbers["acceleration_time_50"] is None
+    assert numbers["top_speed"] == pytest.approx(43.2, rel=1e-12)
+    monkeypatch.setattr(acceleration, "full_command_drive", lambda pset: (None, full_command_metrics(t, v)))
+    row = acceleration.acceleration_metrics(None)
+    assert list(row) == ["acceleration_time_30", "acceleration_time_50", "top_speed"]
+    assert math.isnan(row["acceleration_time_50"]) and row["acceleration_time_30"] == pytest.approx(25.0, rel=1e-12)
+
+
+def test_acceleration_flag_travels_with_the_drive_scenario_and_its_columns():
+    """Oracle: the scenario's contract: the flag survives pickling (a worker gets it), adds the
+    three columns (units of alpc performance) after the drive's and a key to the fingerprint's
+    dict only when on (a sweep without it keeps the fingerprint it had before the key existed)."""
+    import pickle
+
+    from alpc.models import DriveScenario
+    from alpc.studies.spec import metric_units
+
+    on, off = DriveScenario("constant:30km/h:11s", acceleration=True), DriveScenario("constant:30km/h:11s")
+    assert pickle.loads(pickle.dumps(on)).acceleration is True and pickle.loads(pickle.dumps(off)).acceleration is False
+    assert "acceleration" not in off.to_dict() and on.to_dict()["acceleration"] is True
+    units_on, units_off = metric_units(on), metric_units(off)
+    assert list(units_on)[len(units_off):] == ["acceleration_time_30", "acceleration_time_50", "top_speed"]
+    assert [units_on[n] for n in list(units_on)[len(units_off):]] == ["s", "s", "km/h"]
+    with pytest.raises(Exception, match="acceleration = 'yes' must be true or false"):
+        DriveScenario("constant:30km/h:11s", acceleration="yes")
