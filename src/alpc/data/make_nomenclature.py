@@ -67,8 +67,12 @@ def entries() -> dict[str, list[tuple]]:
              + ("" if m.kind in ("number", "count") else f", {m.kind}"), m.meaning) for m in model.metrics]
     from alpc.analysis.performance import METRICS as PERFORMANCE
 
-    out["Metrics of the car's performance tests (`alpc performance`, `performance.json` keys)"] = [
-        (m.name, m.unit or "-", "summary", m.meaning) for m in PERFORMANCE]
+    from alpc.analysis.performance import ACCELERATION_METRICS
+
+    out["Metrics of the car's performance tests (`alpc performance`, `performance.json` keys; with `[drive] "
+        "acceleration = true`, the full-command drive's are also sweep columns and objectives)"] = [
+        (m.name, m.unit or "-", "summary" + (", table" if m in ACCELERATION_METRICS else ""), m.meaning)
+        for m in PERFORMANCE]
     out["Run provenance (`summary.json` of every model)"] = [(key, "", "", text) for key, text in PROVENANCE.items()]
     out["Sweep table bookkeeping (`sweep.csv`, besides the parameters and the metrics)"] = [
         ("design_id", "", "", "the design's place in the sweep and a digest of its values (0007-3fa2c1d9)"),

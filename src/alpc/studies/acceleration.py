@@ -5,8 +5,8 @@ acceleration = true`` (docs/drive.md#optimising-a-car). One function runs it for
 sweep's ``acceleration_time_50`` is the performance test's, to the last bit.
 
 The drive is from rest on the flat with a full tank (the set's ``tank.initial_pressure``), the
-driver's command at its maximum (a reference of 250 km/h), driven to its end even where the car
-cannot follow (``stops = False``), stored every 0.1 s. The set's fidelity
+driver's demand at its maximum (a reference of 250 km/h), driven to its end even where the car
+cannot follow (``stops = False``). Its samples are stored every 0.1 s. The set's fidelity
 (``convertor.fidelity``) applies, as to every drive of the set.
 """
 from __future__ import annotations
