@@ -62,6 +62,30 @@ def test_verify_drives_the_best_designs_with_the_detailed_convertor(tmp_path, ca
         assert row["tank_exergy_per_distance difference"] == pytest.approx(searched / detailed - 1.0, rel=1e-9)
 
 
+def test_verify_drives_at_the_default_tolerance_when_the_search_loosened_it(tmp_path, capsys):
+    """Oracle: the detailed car at the drive's default rtol (1e-5): a search at rtol = 1e-4 is
+    checked against drives at 1e-5 (to 1e-12: the same code path), not at its own tolerance; and a
+    metric that is the same number in both (0 s outside the band) differs by exactly 0, not NaN."""
+    from alpc.studies.verify import relative_difference
+
+    (tmp_path / "mean-value-car.toml").write_text(BASE)
+    spec = SPEC.replace('cycle = "constant:30km/h:11s"', 'cycle = "constant:30km/h:11s"\nrtol = 1e-4')
+    (tmp_path / "spec.toml").write_text(spec.replace("[constraints]", "") + '[constraints]\ntime_outside_band = "<= 10 s"\n')
+    out = tmp_path / "opt"
+    assert cli.main(["optimize", str(tmp_path / "spec.toml"), "--out", str(out), "--verify", "1", "--workers", "1",
+                     "--no-progress"]) == 0
+    row = pd.read_csv(out / "verify.csv").iloc[0]
+    design = {"drivetrain.gear_ratio": row["drivetrain.gear_ratio [-]"], "tank.volume": row["tank.volume [m^3]"]}
+    pset = load_parameter_set("city-car").with_values({**design, "convertor.fidelity": "detailed"}, origin="t")
+    metric = "tank_exergy_per_distance [Wh/km]"
+    at_default = simulate(pset, DriveScenario("constant:30km/h:11s")).summary()["tank_exergy_per_distance"]
+    loose = simulate(pset, DriveScenario("constant:30km/h:11s", rtol=1e-4)).summary()["tank_exergy_per_distance"]
+    assert row[f"{metric} detailed"] == pytest.approx(at_default, rel=1e-12) and loose != at_default
+    assert row["time_outside_band [s] search"] == row["time_outside_band [s] detailed"] == 0.0
+    assert row["time_outside_band difference"] == 0.0
+    assert relative_difference(1.0, 0.0) != relative_difference(1.0, 0.0)  # NaN where the reference is 0
+
+
 def test_verify_is_refused_for_the_convertor_before_any_run(tmp_path, capsys):
     """Oracle: the rule: the convertor alone has no other fidelity; refused with exit code 2, one
     line naming the base set, and nothing written."""
