@@ -59,3 +59,32 @@ def test_bad_drive_table_is_refused_before_any_run(tmp_path, capsys, table, matc
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and re.search(match, err[0]), err
     assert not out.exists()
+
+
+def test_a_loosened_drive_that_fails_is_driven_again_at_the_default_tolerance(monkeypatch):
+    """Oracle: the reference implementation, the drive at the default rtol (1e-5): a design whose
+    drive at a search's loosened rtol (1e-4) makes the solver fail keeps its place with the default
+    tolerance's numbers (1e-12) and says so; a drive that fails at the default tolerance stays
+    failed (nothing to retry)."""
+    from alpc.errors import SolverError
+    from alpc.studies import executors
+    from alpc.studies.designs import DesignTask, prepare_designs
+
+    real = executors.simulate
+
+    def fails_when_loose(pset, scenario):
+        if scenario.rtol > 1e-5:
+            raise SolverError("solver failed at t = 12.5 s with the mean-value convertor: CV_ERR_FAILURE; try ...")
+        return real(pset, scenario)
+
+    monkeypatch.setattr(executors, "simulate", fails_when_loose)
+    base = load_parameter_set("city-car")
+    _, (design,) = prepare_designs(base, [{"drivetrain.gear_ratio": 6.5}])
+    out = executors.evaluate_design(DesignTask(design, DriveScenario("constant:30km/h:20s", rtol=1e-4)))
+    direct = real(design.parameter_set(), DriveScenario("constant:30km/h:20s")).metrics()
+    assert out["status"] == "ok" and out["message"].startswith("driven at rtol 1e-05: at rtol 0.0001 the solver failed")
+    assert out["metrics"]["tank_exergy_per_distance"] == pytest.approx(direct["tank_exergy_per_distance"], rel=1e-12)
+    monkeypatch.setattr(executors, "simulate", lambda pset, scenario: fails_when_loose(pset, scenario.__class__(
+        "constant:30km/h:20s", rtol=1e-3)))
+    failed = executors.evaluate_design(DesignTask(design, DriveScenario("constant:30km/h:20s")))
+    assert failed["status"] == "failed" and "SolverError" in failed["message"]

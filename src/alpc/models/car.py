@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -109,6 +109,14 @@ class DriveScenario:
     def duration(self) -> float:
         """[s] of the cycles driven (NaN for a range run: it depends on the design)."""
         return math.nan if self.repeat == "until-empty" else self.loaded_cycle.duration * int(self.repeat)
+
+    def at_default_tolerance(self) -> "DriveScenario":
+        """This drive at the default ``rtol`` if it loosened it (a search's speed-up), else itself:
+        the reference a search is checked against, and the retry of a loosened drive that failed."""
+        default = next(f.default for f in fields(DriveScenario) if f.name == "rtol")
+        if self.rtol <= default:
+            return self
+        return replace(self, cycle=self.loaded_cycle, rtol=default)  # the cycle as loaded, not re-read
 
     def to_dict(self) -> dict:
         """The scenario's fields (a sweep's fingerprint); ``acceleration`` only when on, so the

@@ -51,9 +51,9 @@ def evaluate_design(task: DesignTask) -> dict[str, Any]:
     stage = ""
     try:
         pset = task.design.parameter_set()
-        result = simulate(pset, task.scenario)
+        result, retried = _simulate(pset, task.scenario)
         values = result.metrics()
-        status, message = "ok", ""
+        status, message = "ok", retried
         note = result.summary().get("note")
         if note:
             message = note + "; window metrics are NaN"
@@ -67,6 +67,22 @@ def evaluate_design(task: DesignTask) -> dict[str, Any]:
         message = stage + " ".join(f"{type(exc).__name__}: {exc}".split())
     return {"metrics": {k: float(v) for k, v in values.items()}, "status": status, "message": message,
             "wall_s": time.perf_counter() - started}
+
+
+def _simulate(pset, scenario):
+    """(result, note): the run, and a drive whose loosened ``rtol`` (a search's speed-up) made
+    CVODE fail driven again at the default one, said in the note, so that no design is lost to
+    the speed-up."""
+    from alpc.errors import SolverError
+
+    try:
+        return simulate(pset, scenario), ""
+    except SolverError as exc:
+        tight = scenario.at_default_tolerance() if hasattr(scenario, "at_default_tolerance") else scenario
+        if tight is scenario:
+            raise
+        first = " ".join(str(exc).split()).split(";")[0]
+        return simulate(pset, tight), f"driven at rtol {tight.rtol:g}: at rtol {scenario.rtol:g} the {first}"
 
 
 def _die_with_parent(parent_pid: int) -> None:

@@ -22,19 +22,6 @@ def best_designs(outcome, n: int) -> list[int]:
     return ([outcome.chosen] + front)[:n]
 
 
-def reference_scenario(scenario):
-    """The drive the check runs: the search's, at the drive's default tolerance or a tighter one (a
-    search may loosen ``rtol`` for speed; the reference does not)."""
-    from dataclasses import fields, replace
-
-    from alpc.models.car import DriveScenario
-
-    default = next(f.default for f in fields(DriveScenario) if f.name == "rtol")
-    if isinstance(scenario, DriveScenario) and scenario.rtol > default:
-        return replace(scenario, cycle=scenario.loaded_cycle, rtol=default)  # the cycle as loaded, not re-read
-    return scenario
-
-
 def relative_difference(searched: float, checked: float) -> float:
     """searched / checked - 1, 0 where both are the same number (0 s outside the band in both),
     NaN where the reference is zero or undefined and the search is not."""
@@ -67,7 +54,7 @@ def verify_front(spec, outcome, n: int, workers=None, scheduler=None, dask_local
     rows = best_designs(outcome, n)
     designs = [{r.name: float(table.iloc[i][parameter_column(r.name)]) for r in spec.parameters} for i in rows]
     detailed = spec.base.with_values({"convertor.fidelity": "detailed"}, origin="alpc optimize --verify")
-    again = run_designs(detailed, designs, reference_scenario(spec.scenario), workers=workers, scheduler=scheduler,
+    again = run_designs(detailed, designs, spec.scenario.at_default_tolerance(), workers=workers, scheduler=scheduler,
                         dask_local=dask_local, progress="alpc: --verify, the detailed convertor" if progress else False)
     metrics = list(dict.fromkeys([o.metric for o in spec.objectives] + [c.metric for c in spec.constraints]))
     out = []
