@@ -30,7 +30,29 @@ def test_drive_city_car_example():
     assert ideal["wheel_work_per_distance"] == pytest.approx(real["wheel_work_per_distance"], rel=0.02)
 
 
-@pytest.mark.parametrize("spec", sorted(p.name for p in EXAMPLES.glob("*.toml")))
+SPECS = sorted(p.name for p in EXAMPLES.glob("*.toml") if "[source]" not in p.read_text())
+PARAMETER_FILES = sorted(p.name for p in EXAMPLES.glob("*.toml") if "[source]" in p.read_text())
+
+
+@pytest.mark.parametrize("name", PARAMETER_FILES)
+def test_every_example_parameter_file_loads_and_is_used(name):
+    """Oracle: the parameter-set reader (every value checked against its unit and range), and the
+    spec that names it as its base reads it: a shipped parameter file is valid and not orphaned."""
+    from alpc.parameters import load_parameter_set
+
+    import tomllib
+
+    declared = tomllib.loads((EXAMPLES / name).read_text())
+    pset = load_parameter_set(str(EXAMPLES / name))
+    assert pset.name == declared["source"]["name"]
+    for table, entries in declared.items():  # every value the file sets is the set's (in SI)
+        for key in entries if table != "source" else ():
+            assert f"{table}.{key}" in pset.values
+    users = [s for s in SPECS if f'base = "{name}"' in (EXAMPLES / s).read_text()]
+    assert users, f"{name}: no example spec uses it as its base"
+
+
+@pytest.mark.parametrize("spec", SPECS)
 def test_every_example_spec_is_valid(spec, capsys):
     """Oracle: the spec readers of the command each example's header names (its first
     ``alpc COMMAND examples/NAME`` line): ``--dry-run`` accepts it (exit 0, nothing run), so no
