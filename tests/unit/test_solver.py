@@ -191,3 +191,22 @@ def test_cvode_messages_are_read_back_with_and_without_proc(tmp_path, monkeypatc
     out = integrate(CONVERTOR.system, pack(p), initial_state(p), np.arange(0.0, 3.0, 0.003), first_step=1e-22)
     assert out.reversal_times and any("t + h = t" in w for w in out.warnings), out.warnings[:3]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_solver_message_names_the_mean_value_convertor_not_a_valve_mode():
+    """Oracle: the packed buffers themselves: the car with the mean-value convertor has a map
+    (layout's held_valve slot > 0) and no valve that reverses, so its solver messages say that and
+    advise the detailed convertor; the detailed car's name its valve's direction and the
+    detailed model's advice (friction regularisation)."""
+    from alpc.model import vehicle_layout as V
+    from alpc.models.car import DriveScenario, pack
+    from alpc.parameters import load_parameter_set
+    from alpc.solver.integrate import _situation
+
+    car = load_parameter_set("city-car")
+    scenario = DriveScenario("constant:30km/h:20s")
+    mode, advice = _situation(pack(car.with_values({"convertor.fidelity": "mean_value"}, origin="test"), scenario),
+                              V.CAR)
+    assert mode == "the mean-value convertor (no valve reversals)" and "convertor.fidelity = detailed" in advice
+    mode, advice = _situation(pack(car, scenario), V.CAR)
+    assert mode.startswith("valve direction +1") and "friction.regularisation_velocity" in advice

@@ -333,7 +333,7 @@ class Layout:
     names of its packed parameters (the head of the buffer CVODE passes to the callbacks).
     ``modes`` is the buffer index of the first valve mode slot (:data:`MODE_SLOTS`, four in a
     row) and ``dead_time`` that of the valve's dead time [s]: the solver's event loop needs only
-    these. A composed model appends to a base model's arrays, so the base's indices hold in it."""
+    these (and ``held_valve`` for its messages). A composed model appends to a base model's arrays, so the base's indices hold in it."""
 
     states: tuple
     quadratures: tuple
@@ -341,6 +341,9 @@ class Layout:
     parameters: tuple
     modes: int
     dead_time: int
+    #: buffer index of a number > 0 when the model's valve is held (the car with the mean-value
+    #: convertor: no reversals), so that a solver message names that and not a valve mode
+    held_valve: int | None = None
 
     @property
     def slots(self) -> dict:

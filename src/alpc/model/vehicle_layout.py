@@ -174,4 +174,4 @@ assert not set(f"K_{n.upper()}" for n in CAR_PARAMETERS) & set(vars(L)), "car na
 
 #: the car's arrays; its valve is the convertor's (mode slots and dead time at the convertor's indices)
 CAR = L.Layout(STATES, QUADRATURES, SIGNALS, L.PARAMETERS + CAR_PARAMETERS, modes=L.K_MODE_DIRECTION,
-               dead_time=L.K_T_D)
+               dead_time=L.K_T_D, held_valve=K_N_MAP)

@@ -65,6 +65,20 @@ class SolverOutput:
     warnings: list = field(default_factory=list)   # CVODE's own messages (never printed on stdout)
 
 
+#: what to try when the mean-value convertor's car fails (it has no valve, piston or check valves)
+MEAN_VALUE_ADVICE = ("try a tighter tolerance (--rtol 1e-6) or the detailed convertor (convertor.fidelity = "
+                     "detailed), or check that the parameters are physical")
+
+
+def _situation(buffer, layout) -> tuple[str, str]:
+    """(the mode in words, what to try) for a solver message: the valve's mode and the detailed
+    advice, or, for a model whose valve is held (``layout.held_valve``: the mean-value
+    convertor's car), that and its own advice."""
+    if layout.held_valve is not None and buffer[layout.held_valve] > 0.0:
+        return "the mean-value convertor (no valve reversals)", MEAN_VALUE_ADVICE
+    return _modes_text(buffer[layout.modes:layout.modes + 4]), ADVICE
+
+
 def _modes_text(modes) -> str:
     """The valve mode in words, from the model's four mode slots (layout.MODE_SLOTS)."""
     d = modes[0]
@@ -129,7 +143,7 @@ class _Cvode:
             raise SolverError("SUNDIALS could not create its context; reinstall with 'pip install scikit-sundae'")
         libs["core"].SUNContext_ClearErrHandlers(self.ctx)  # our own messages replace its stderr output
         self._route_messages()
-        self.buffer = buffer
+        self.buffer, self.layout = buffer, system.layout
         n = system.n_states + len(system.quadratures)
         self.y = self.nv.N_VNew_Serial(n, self.ctx)
         # one loop per linear combination (CVodeGetDky at every output time, the step rescaling)
@@ -176,8 +190,9 @@ class _Cvode:
             call, flag = failed[0]
             # CVodeSetLinearSolver returns CVLS codes, which reuse CVODE's numbers for other meanings
             what = f"flag {flag}" if call == "CVodeSetLinearSolver" else flag_text(flag)
-            advice = TOLERANCE_ADVICE if call == "CVodeSVtolerances" else ADVICE
-            raise SolverError(f"solver set-up failed at t = {t0:g} s with {_modes_text(self.modes)}: {call} failed: "
+            mode, advice = _situation(buffer, system.layout)
+            advice = TOLERANCE_ADVICE if call == "CVodeSVtolerances" else advice
+            raise SolverError(f"solver set-up failed at t = {t0:g} s with {mode}: {call} failed: "
                               f"{what} (rtol = {rtol:g}, atol from {float(np.min(atol)):g} to "
                               f"{float(np.max(atol)):g}); {advice}")
         self.totals = dict.fromkeys(_STAT_NAMES, 0)
@@ -300,8 +315,9 @@ class _Cvode:
         self.collect_statistics()
         flag = self.cv.CVodeReInit(self.mem, t, self.y)
         if flag != CV_SUCCESS:
-            raise SolverError(f"solver restart failed at t = {t:.6g} s with {_modes_text(self.modes)}: "
-                              f"CVodeReInit returned {flag_text(flag)}; {ADVICE}")
+            mode, advice = _situation(self.buffer, self.layout)
+            raise SolverError(f"solver restart failed at t = {t:.6g} s with {mode}: "
+                              f"CVodeReInit returned {flag_text(flag)}; {advice}")
         self.cv.CVodeSetInitStep(self.mem, self.first_step)
 
     def close(self):
@@ -354,7 +370,8 @@ class Integrator:
         y0 = np.asarray(y0, float)
         problem = _input_problem(y0, rtol, atol, system)
         if problem:
-            raise SolverError(f"solver cannot start at t = {t0:g} s with {_modes_text(self.modes)}: {problem}")
+            raise SolverError(f"solver cannot start at t = {t0:g} s with {_situation(self.buffer, system.layout)[0]}: "
+                              f"{problem}")
         self.started = _time.perf_counter()
         self.solver = _Cvode(y0, self.buffer, rtol, atol, max_steps, first_step, t0, system)
         self.t = float(t0)
@@ -426,15 +443,14 @@ class Integrator:
                     n_out = min(n_out, k + int(np.searchsorted(t_out[k:], t_now, side="left")) + 1)
                     self.ended = True
             else:
-                raise SolverError(
-                    f"solver failed at t = {t_now:.6g} s with {_modes_text(modes)}: "
-                    f"{flag_text(flag)}; {ADVICE}")
+                mode, advice = _situation(self.buffer, self.system.layout)
+                raise SolverError(f"solver failed at t = {t_now:.6g} s with {mode}: {flag_text(flag)}; {advice}")
         self.filled = n_out
         if n_out:
             self.t = float(t_out[n_out - 1])
         if not np.all(np.isfinite(self.solver.y_view)):
-            raise SolverError(f"solver returned non-finite states at t = {self.t:.6g} s with {_modes_text(modes)}; "
-                              f"{ADVICE}")
+            mode, advice = _situation(self.buffer, self.system.layout)
+            raise SolverError(f"solver returned non-finite states at t = {self.t:.6g} s with {mode}; {advice}")
 
     def _store(self, k, Y, direction, previous, switched) -> None:
         """Row ``k`` of the output from the current state and mode."""
@@ -580,8 +596,8 @@ def integrate(system: CompiledSystem, buffer: np.ndarray, y0: np.ndarray, t_out:
     out.reversal_times = integrator.reversal_times
     out.reversal_quadratures = integrator.reversal_quadratures
     if not chunked and not np.all(np.isfinite(Y)):
-        raise SolverError(f"solver returned non-finite states with {_modes_text(modes)}; {ADVICE}"
-                          f"{_cvode_said(out.warnings)}")
+        mode, advice = _situation(integrator.buffer, system.layout)
+        raise SolverError(f"solver returned non-finite states with {mode}; {advice}{_cvode_said(out.warnings)}")
     return out
 
 
