@@ -103,7 +103,8 @@ class DriveScenario:
                 and 0.0 <= self.initial_speed <= 100.0):
             raise ScenarioError(f"drive initial_speed = {self.initial_speed!r} must be from 0 to 100 m/s")
         if not isinstance(self.acceleration, bool):
-            raise ScenarioError(f"drive acceleration = {self.acceleration!r} must be true or false")
+            raise ScenarioError.invalid("drive", "acceleration", self.acceleration, "must be true or false (a TOML "
+                                        "boolean, unquoted): true drives every design's acceleration test too")
 
     @property
     def duration(self) -> float:
@@ -177,14 +178,10 @@ def parse_table(table, origin: str, duration: float | None = None) -> DriveScena
     if not 0.0 < step <= 10.0:
         raise ScenarioError(f"{origin} [drive] output_step = {step:g} s must be > 0 s and <= 10 s")
     repeat = parse_repeat(table.get("repeat", 1), f"{origin} [drive] repeat")
-    acceleration = table.get("acceleration", False)
-    if not isinstance(acceleration, bool):
-        raise ScenarioError(f"{origin} [drive] acceleration = {acceleration!r} must be true or false (a TOML "
-                            f"boolean, unquoted): true drives every design's acceleration test too")
     cycle = str(table.get("cycle", "wltc-class1"))
     load_cycle(cycle, f"{origin} [drive] cycle")  # refused naming the spec's key, before the scenario
     try:
-        return DriveScenario(cycle, repeat, step, float(rtol), acceleration=acceleration)
+        return DriveScenario(cycle, repeat, step, float(rtol), acceleration=table.get("acceleration", False))
     except ScenarioError as exc:  # said again about the key as written
         if exc.field in table:
             raise exc.as_written(f"{origin} [drive] {exc.field}", repr(table[exc.field])) from None

@@ -56,7 +56,7 @@ def evaluate_design(task: DesignTask) -> dict[str, Any]:
         status, message = "ok", retried
         note = result.summary().get("note")
         if note:
-            message = note + "; window metrics are NaN"
+            message = "; ".join(filter(None, (retried, note + "; window metrics are NaN")))
         if getattr(task.scenario, "acceleration", False):
             from alpc.studies.acceleration import acceleration_metrics
 
