@@ -27,7 +27,7 @@ FMI2_OK, FMI2_ERROR, FMI2_FATAL = 0, 3, 4
 CHILD_DEADLINE_S = 600  # only against a hung child
 
 CHILD = textwrap.dedent('''
-    import json, math, sys
+    import gc, json, math, sys
     from fmpy import extract, read_model_description
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import FMU2Slave
@@ -82,6 +82,8 @@ CHILD = textwrap.dedent('''
         out["after_reset"] = fmu.getReal([vr["motor_speed"]])[0]
         out["terminate"] = status(fmu.terminate)
         fmu.freeInstance()
+        gc.collect()
+        out["alive"] = sum(type(o).__name__ == "ConvertorSlave" for o in gc.get_objects())
         print("RESULT " + json.dumps(out), flush=True)
     print("SURVIVED", flush=True)
 ''')
@@ -116,7 +118,9 @@ def test_every_refused_call_is_an_error_status_and_the_instance_survives(fmu_pat
     a parameter out of range at initialisation) returns an error status, twice in a row, with the
     reason logged at error status each time; the outputs keep the last good value; then fmi2Reset,
     a new initialisation and a step succeed, and terminate and freeInstance end the child normally
-    (exit code 0, not a signal)."""
+    (exit code 0, not a signal). Oracle for the fence's count, reference counting: after
+    freeInstance no slave is left alive, so the references it adds are exactly the ones the
+    wrapper releases (one too few crashes the host, one too many keeps the slave)."""
     done = _child(tmp_path, fmu_path, "on", CASES)
     assert done.returncode == 0, f"the host died ({done.returncode}): {done.stdout[-2000:]} {done.stderr[-2000:]}"
     assert "SURVIVED" in done.stdout
@@ -133,6 +137,7 @@ def test_every_refused_call_is_an_error_status_and_the_instance_survives(fmu_pat
             assert r["kept"] == r["good"], (case, r)  # no value is made up after a failure
         assert (r["reset"], r["restart"], r["step_after_reset"], r["terminate"]) == (FMI2_OK,) * 4, (case, r)
         assert r["after_reset"] == r.get("good", r["after_reset"]), (case, r)  # the same first step again
+        assert r["alive"] == 0, (case, r)
         errors = [line for line in log if line.startswith("[ERROR]") and MESSAGES[case] in line]
         assert len(errors) >= 2, (case, [line for line in log if line.startswith("[ERROR]")])
 

@@ -20,16 +20,20 @@ SCRIPT = '''"""Entry point of the alpc convertor FMU (written by `alpc fmu`, alp
 
 The model is the alpc Python package installed where this FMU runs; this file only checks that
 it is there and hands over to alpc.fmu.slave.ConvertorSlave."""
+import ctypes
 import importlib.util
 import os
 import sys
 
 from pythonfmu import Fmi2Slave
 
-# pythonfmu's loader (0.7) runs this file again at every instantiation and releases this module's
-# namespace once more than it holds it; without one more reference per run, the second instance
-# in a process finds a freed namespace ("module ... has no attribute {name}"). Kept: one dict.
-sys.__dict__.setdefault("_alpc_fmu_namespaces", []).append(globals())
+# pythonfmu's loader (0.7) runs this file again at every instantiation, with locals of its own, and
+# releases this module's namespace once more than it holds it (the second instance in a process
+# found a freed namespace: "module ... has no attribute {name}"). One reference that nothing owns,
+# per such run, is the one it releases; a list holding them instead pointed at a freed namespace
+# when the host exited.
+if locals() is not globals():
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(globals()))
 
 _spec = importlib.util.find_spec("alpc")
 if _spec is None:

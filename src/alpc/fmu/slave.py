@@ -12,13 +12,29 @@ error status for a Python exception; docs/fmu.md "Failures"), and the instance s
 later call: ``doStep`` fails again with the same message, ``getReal`` gives the last good values,
 ``reset`` starts the run afresh and ``freeInstance`` frees it. That needs a fence around
 pythonfmu (up to 0.7): its wrapper releases the instance, its class and its log queue when a call
-raises, but keeps using them, so the next call or ``freeInstance`` crashed the host (SIGSEGV);
-:func:`_survives_the_wrapper` keeps one reference to each for every exception it lets through.
+raises, but keeps using them and releases them once more when the instance is reset or freed, so
+the next call or ``freeInstance`` crashed the host (SIGSEGV). :func:`_survives_the_wrapper` gives
+each of them one more reference for every exception it lets through, owned by nobody: the wrapper's
+extra release takes it back, so the counts balance and the slave is freed when the wrapper frees it.
+(Holding them in a Python list instead left that list pointing at freed objects, which corrupted the
+heap at the host's exit.)
+
+A second fence is for pythonfmu's Linux binary at the host's exit: the C runtime destroys its static
+interpreter guard (a ``std::shared_ptr``) and then the binary's ELF destructor,
+``finalizePythonInterpreter``, assigns to it again and releases the freed block once more, which
+now and then ends the host with glibc's "corrupted double-linked list" after its last call.
+:func:`_release_wrapper_state_at_exit` calls that exported function from Python's own exit, so
+both later steps find the guard empty.
 """
 from __future__ import annotations
 
+import atexit
+import ctypes
 import functools
 import math
+import os
+import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -56,24 +72,69 @@ def _wrapper_releases_on_exception() -> bool:
     return (major, minor) < (0, 8)
 
 
-#: The fence: keep a reference per exception (see the module docstring); a test child turns it off
-#: to show the crash it prevents.
+#: The fence: one reference more per exception (see the module docstring); a test child turns it
+#: off to show the crash it prevents.
 HOLD_AFTER_EXCEPTION = _wrapper_releases_on_exception()
-_HELD: list = []  # (slave, its class, its log queue) once per exception passed to the wrapper
+
+
+#: The exit fence (module docstring); a test child turns it off to show what it prevents.
+RELEASE_AT_EXIT = HOLD_AFTER_EXCEPTION and sys.platform.startswith("linux")
+_LOADED_BINARIES: dict = {}  # the FMU binary's path -> a ctypes handle to it (held until exit)
+
+
+def _release_wrapper_state_at_exit(resources) -> None:
+    """Remember the pythonfmu binary that loaded this FMU (``binaries/linux64/*.so`` beside its
+    ``resources`` folder), if it is loaded and exports ``finalizePythonInterpreter``, so that
+    :func:`_release_at_exit` calls it once when Python exits. A slave made directly in Python (no
+    binary loaded) has nothing to release."""
+    if not RELEASE_AT_EXIT or not resources:
+        return
+    for path in sorted((Path(resources).parent / "binaries" / "linux64").glob("*.so")):
+        key = str(path.resolve())
+        if key in _LOADED_BINARIES:
+            continue
+        try:  # RTLD_NOLOAD: a handle only to a binary the host has loaded, never a second copy
+            library = ctypes.CDLL(key, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+        except OSError:
+            continue
+        if hasattr(library, "finalizePythonInterpreter"):
+            if not _LOADED_BINARIES:
+                atexit.register(_release_at_exit)
+            _LOADED_BINARIES[key] = library
+
+
+def _release_at_exit() -> None:
+    """Empty each loaded binary's interpreter guard before the C runtime's exit handlers run. Only
+    in a host whose Python runs on the process's main thread (a Python host, where the guard does
+    not own the interpreter); where the binary started Python itself, Python exits inside that
+    guard's own destructor, on its worker thread, and must be left to it."""
+    if not RELEASE_AT_EXIT or threading.get_native_id() != os.getpid():
+        return
+    for library in _LOADED_BINARIES.values():
+        library.finalizePythonInterpreter()
+
+
+def _give_the_wrapper_a_reference(obj) -> None:
+    """One strong reference to ``obj`` that no Python object owns (``Py_IncRef``, CPython's public
+    C API): the one that pythonfmu's wrapper releases in ``handle_py_exception`` without owning it."""
+    if obj is not None:
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
 
 
 def _survives_the_wrapper(method):
     """Every call pythonfmu's wrapper makes on a slave goes through this: an exception passes on
-    (the wrapper turns it into an error status) after the objects the wrapper will release are held
-    once more, so they stay valid for its later calls (a slave that failed is kept until the process
-    ends; its integrator's memory is freed when it fails, :meth:`ConvertorSlave._fail`)."""
+    (the wrapper turns it into an error status) after each object the wrapper will release for it
+    (the slave, its class, its log queue) has one reference more, so they stay valid for the
+    wrapper's later calls and are freed by its last release (the integrator's memory is freed at
+    once when a run fails, :meth:`ConvertorSlave._fail`)."""
     @functools.wraps(method)
     def call(self, *args, **kwargs):
         try:
             return method(self, *args, **kwargs)
         except BaseException:
             if HOLD_AFTER_EXCEPTION:
-                _HELD.append((self, type(self), getattr(self, "log_queue", None)))
+                for obj in (self, type(self), getattr(self, "log_queue", None)):
+                    _give_the_wrapper_a_reference(obj)
             raise
 
     return call
@@ -114,6 +175,7 @@ class ConvertorSlave(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         resources = Path(self.resources or ".")
+        _release_wrapper_state_at_exit(self.resources)
         self._base = _baked_set(resources / PARAMETER_FILE)
         self._values = {p.name: float(self._base[p.parameter]) for p in PARAMETER_PORTS + INPUT_PORTS}
         self._integrator = None
