@@ -118,7 +118,7 @@ def evaluate_vehicle(t, y, B, dy, qd):
     # throttling of the tank's state to the line pressure, then the heat exchanger to ambient; the
     # convertor takes its supply air at that temperature (its T_s slot, set here at every evaluation)
     if P[V.K_ISENTHALPIC] > 0.5:
-        T_out = throttle_temperature(rho_t, T_t, p_s, R, c_v, real, sig[V.O_REGULATOR_OUTLET_TEMPERATURE])
+        T_out = throttle_temperature(rho_t, T_t, p_s, R, c_v, real)
         P[L.K_T_S] = T_out + P[V.K_EPS_HX] * (T_a - T_out)
     else:
         T_out = P[L.K_T_S]

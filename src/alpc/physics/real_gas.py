@@ -150,20 +150,23 @@ def gas_density(pressure, temperature, gas_constant, cv_ideal, real, guess):
 
 
 @njit(cache=True)
-def throttle_temperature(density, temperature, pressure_out, gas_constant, cv_ideal, real, guess=-1.0):
+def throttle_temperature(density, temperature, pressure_out, gas_constant, cv_ideal, real):
     """[K] the temperature after an adiabatic throttle (h_out = h_in, docs/theory/vehicle.md#regulator)
     from the gas at ``density`` [kg/m^3] and ``temperature`` [K] to ``pressure_out`` [Pa abs]; the
     ideal gas (``real`` = 0) keeps its temperature. Newton's method on both outlet equations at once,
     p(rho, T) = p_out and h(rho, T) = h_in, in the unknowns (rho, T): one evaluation of the equation
-    of state per step, from ``guess`` [K] (the last answer, when the caller keeps it; the inlet
-    temperature if ``guess`` <= 0) and the ideal-gas density, to 1e-13 of T. Its Jacobian:
+    of state per step, from the inlet temperature and the ideal-gas density, to 1e-13 of T (five or
+    six evaluations for the car's regulator). Always from there, so the answer is a function of the
+    arguments alone, to the last bit: the solver's difference quotients compare right-hand sides at
+    states a hair apart, and a start from the previous call's answer made a change in the last bits
+    where no state had changed, which hid the Jacobian's sparsity. Its Jacobian:
     (dh/dT)_rho = c_v + (dp/dT)_rho/rho, (dh/drho)_T = (du/drho)_T + (dp/drho)_T/rho - p/rho^2
     (for the reference equation c_v0 + R (1 + A_d - A_tt - A_dt) and R T (A_d + A_dd + A_dt)/rho)."""
     if real < 0.5:
         return temperature
     R, p_out = gas_constant, pressure_out
     h_in = _point(density, temperature, R, cv_ideal, real)[1]
-    T = guess if guess > 0.3 * temperature else temperature
+    T = temperature
     rho = p_out / (R * T)
     for _ in range(60):
         p, h, cv, p_rho, p_T, dudrho, du, ds = _point(rho, T, R, cv_ideal, real)
