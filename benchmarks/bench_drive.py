@@ -16,10 +16,11 @@ target at least 100) and the mean-value car's differences of range, tank exergy 
 object. Wall times depend on the machine's load: compare runs made together.
 
 ``--baseline OTHER/src`` times another source tree too (e.g. ``git archive COMMIT | tar -x -C
-/tmp/old``), each measurement a fresh process, the two trees alternating ``--repeat`` times: the
-JSON then has each tree's medians (the other's prefixed ``baseline_``), their ratio ``speedup``
+/tmp/old``), each measurement a fresh process of ``--fidelity`` (``detailed`` for a tree
+without the mean-value convertor), the two trees alternating ``--repeat`` times: the JSON then
+has each tree's medians (the other's prefixed ``baseline_``), their ratios ``speedup_*``
 (baseline / this tree, of the WLTC wall time and of its CPU time, which another process on a
-shared core does not inflate as much) and both trees' CVODE work counts.
+shared core does not inflate as much, for each fidelity timed) and both trees' CVODE work counts.
 """
 import argparse
 import json
@@ -105,7 +106,7 @@ def compare(args) -> dict:
     runs = {prefix: [] for prefix in trees}
     for _ in range(args.repeat):
         for prefix, src in trees.items():
-            command = [sys.executable, __file__, "--params", args.params, "--fidelity", "detailed"] + (
+            command = [sys.executable, __file__, "--params", args.params, "--fidelity", args.fidelity] + (
                 ["--skip-range"] if args.skip_range else [])
             done = subprocess.run(command, capture_output=True, text=True, check=True,
                                   env=dict(os.environ, PYTHONPATH=src))
@@ -114,11 +115,15 @@ def compare(args) -> dict:
     for prefix, found in runs.items():
         for key in found[0]:
             values = [run[key] for run in found]
-            out[prefix + key] = (round(statistics.median(values), 2) if isinstance(values[0], (int, float))
+            out[prefix + key] = (round(statistics.median(values), 3) if isinstance(values[0], (int, float))
                                  and not isinstance(values[0], bool) else values[-1])
-        out[prefix + "wltc_class1_wall_runs"] = [run["wltc_class1_wall_s"] for run in found]
-    for key in ("wltc_class1_wall_s", "wltc_class1_cpu_s") + (() if args.skip_range else ("range_run_wall_s",)):
-        out[f"speedup_{key}"] = round(out["baseline_" + key] / out[key], 2)
+        for key in ("wltc_class1_wall_s", "mean_value_wltc_class1_wall_s"):
+            if key in found[0]:
+                out[prefix + key.replace("_s", "_runs")] = [run[key] for run in found]
+    timed = ("wltc_class1_wall_s", "wltc_class1_cpu_s") + (() if args.skip_range else ("range_run_wall_s",))
+    for key in timed + tuple("mean_value_" + key for key in timed):
+        if key in out and "baseline_" + key in out:
+            out[f"speedup_{key}"] = round(out["baseline_" + key] / out[key], 2)
     out["repeat"] = args.repeat
     return out
 
@@ -130,7 +135,8 @@ def main():
     parser.add_argument("--baseline", help="another tree's src folder to time alongside, alternating")
     parser.add_argument("--repeat", type=int, default=1, help="rounds with --baseline (medians)")
     parser.add_argument("--fidelity", default="both", choices=("both", "detailed", "mean_value"),
-                        help="which convertor (both: side by side, with the ratio; --baseline: detailed)")
+                        help="which convertor (both: side by side, with the ratio; with --baseline in each "
+                             "tree: detailed for a tree without the mean-value convertor)")
     args = parser.parse_args()
     if args.baseline:
         print(json.dumps(compare(args)))
