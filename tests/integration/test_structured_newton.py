@@ -68,15 +68,52 @@ def test_nothing_depends_on_the_integrals():
             drive.direction[k], drive.previous_direction[k], drive.switch_time[k])
         y = drive.y[k, :V.N_INTEGRATED].copy()
         base = np.zeros(V.N_INTEGRATED)
-        # each call from the same buffer: the regulator's outlet temperature starts its iteration
-        # from the last one (a signal slot), so a used buffer may differ in the last bits
-        evaluate_vehicle(t_out[k], y, Bk.copy(), base[:V.N_STATES], base[V.N_STATES:])
+        evaluate_vehicle(t_out[k], y, Bk, base[:V.N_STATES], base[V.N_STATES:])
         for q in range(V.N_STATES, V.N_INTEGRATED):
             z = y.copy()
             z[q] = 10.0 * z[q] + 1.0
             moved = np.zeros_like(base)
-            evaluate_vehicle(t_out[k], z, Bk.copy(), moved[:V.N_STATES], moved[V.N_STATES:])
+            evaluate_vehicle(t_out[k], z, Bk, moved[:V.N_STATES], moved[V.N_STATES:])
             assert np.array_equal(moved, base), f"the car's derivatives depend on integral {q}"
+
+
+@pytest.mark.parametrize("fidelity", ["detailed", "mean_value"])
+def test_the_cars_right_hand_side_is_a_function_of_the_state_alone(fidelity):
+    """Oracle: the premise of the difference quotients and of their colouring (docs/solver.md;
+    docs/theory/numerics.md, pitfall 7): at a state of a drive, the derivatives are the same to the
+    last bit whatever the buffer evaluated before (here: every other sampled state of the drive,
+    whose regulator outlet temperatures differ by kelvins). With the regulator's iteration started
+    from the previous answer they differed in the last bits, and the car's 21 columns took 21
+    colours; with the mean-value convertor they now take at most 12."""
+    from alpc.model.vehicle_system import evaluate_vehicle
+
+    pset = load_parameter_set("city-car").with_values({"convertor.fidelity": fidelity}, origin="test")
+    scenario = _short_drive()
+    B = CAR.pack(pset, scenario)
+    t_out = np.linspace(0.0, 200.0, 21)
+    drive = integrate(CAR.system, B, CAR.initial_state(pset, scenario), t_out, rtol=scenario.rtol, max_steps=10**7)
+    Y = drive.y[:, :V.N_INTEGRATED]
+    first, again = np.zeros(V.N_INTEGRATED), np.zeros(V.N_INTEGRATED)
+    for k in range(len(t_out)):
+        fresh = B.copy()
+        evaluate_vehicle(t_out[k], Y[k].copy(), fresh, first[:V.N_STATES], first[V.N_STATES:])
+        for j in range(len(t_out)):  # a used buffer: another state evaluated last
+            evaluate_vehicle(t_out[j], Y[j].copy(), B, again[:V.N_STATES], again[V.N_STATES:])
+            evaluate_vehicle(t_out[k], Y[k].copy(), B, again[:V.N_STATES], again[V.N_STATES:])
+            assert np.array_equal(again, first), (t_out[k], t_out[j])
+    if fidelity == "mean_value":
+        from alpc.solver.integrate import Integrator
+
+        solver = Integrator(CAR.system, CAR.pack(pset, scenario), CAR.initial_state(pset, scenario), 0.0,
+                            rtol=scenario.rtol, max_steps=10**7)
+        try:
+            rows = len(t_out) - 1
+            solver.advance(t_out[1:], np.empty((rows, CAR.system.n_stored)), np.empty(rows), np.empty(rows),
+                           np.empty(rows))
+            workspace = solver.solver.workspace
+            assert 0 < workspace[NL.H_COLORS] <= 12 < workspace[NL.H_NC], workspace[NL.H_COLORS]
+        finally:
+            solver.close()
 
 
 def test_linear_solver_table_is_read_off_the_library():
