@@ -149,24 +149,34 @@ def gas_density(pressure, temperature, gas_constant, cv_ideal, real, guess):
     return rho
 
 
+#: the throttle's Newton iteration ends after a step below this share of T and rho
+THROTTLE_STEP_TOLERANCE = 1e-7
+
+
 @njit(cache=True)
 def throttle_temperature(density, temperature, pressure_out, gas_constant, cv_ideal, real):
     """[K] the temperature after an adiabatic throttle (h_out = h_in, docs/theory/vehicle.md#regulator)
     from the gas at ``density`` [kg/m^3] and ``temperature`` [K] to ``pressure_out`` [Pa abs]; the
     ideal gas (``real`` = 0) keeps its temperature. Newton's method on both outlet equations at once,
     p(rho, T) = p_out and h(rho, T) = h_in, in the unknowns (rho, T): one evaluation of the equation
-    of state per step, from the inlet temperature and the ideal-gas density, to 1e-13 of T (five or
-    six evaluations for the car's regulator). Always from there, so the answer is a function of the
-    arguments alone, to the last bit: the solver's difference quotients compare right-hand sides at
-    states a hair apart, and a start from the previous call's answer made a change in the last bits
-    where no state had changed, which hid the Jacobian's sparsity. Its Jacobian:
+    of state per step, from the ideal gas of the same enthalpy (T = h_in / (c_v0 + R), a few kelvin
+    from the answer at a regulator's outlet pressure) and its density, until a step is below
+    :data:`THROTTLE_STEP_TOLERANCE` of T and rho (then, converging quadratically, the answer is good
+    to about its square: within 3e-16 of the iteration carried to 1e-13 over 1-35 MPa, 200-320 K and
+    outlets of 0.3-1.1 MPa; four or five evaluations with the inlet's). Always from there, so the
+    answer is a function of the arguments alone, to the last bit: the solver's difference quotients
+    compare right-hand sides at states a hair apart, and a start from the previous call's answer
+    made a change in the last bits where no state had changed, which hid the Jacobian's sparsity.
+    Its Jacobian:
     (dh/dT)_rho = c_v + (dp/dT)_rho/rho, (dh/drho)_T = (du/drho)_T + (dp/drho)_T/rho - p/rho^2
     (for the reference equation c_v0 + R (1 + A_d - A_tt - A_dt) and R T (A_d + A_dd + A_dt)/rho)."""
     if real < 0.5:
         return temperature
     R, p_out = gas_constant, pressure_out
     h_in = _point(density, temperature, R, cv_ideal, real)[1]
-    T = temperature
+    T = h_in / (cv_ideal + R)
+    if not T > 0.3 * temperature:
+        T = temperature
     rho = p_out / (R * T)
     for _ in range(60):
         p, h, cv, p_rho, p_T, dudrho, du, ds = _point(rho, T, R, cv_ideal, real)
@@ -185,7 +195,7 @@ def throttle_temperature(density, temperature, pressure_out, gas_constant, cv_id
             rho_new = 0.5 * rho
         if T_new < 0.3 * T:
             T_new = 0.3 * T
-        if abs(T_new - T) <= 1e-13 * T and abs(rho_new - rho) <= 1e-12 * rho:
+        if abs(T_new - T) <= THROTTLE_STEP_TOLERANCE * T and abs(rho_new - rho) <= THROTTLE_STEP_TOLERANCE * rho:
             return T_new
         rho, T = rho_new, T_new
     return T
