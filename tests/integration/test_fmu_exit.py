@@ -1,5 +1,5 @@
 """The host of the convertor FMU exits without touching freed memory (slow: two children under
-valgrind, about 4 minutes each).
+valgrind, 75 s together on the 2-core machine).
 
 Oracle: valgrind's memcheck, which reports every read or write of a freed block. pythonfmu 0.7's
 Linux binary destroys its static interpreter guard in the C runtime's exit handlers and then
