@@ -88,32 +88,47 @@ def test_mean_value_car_matches_the_detailed_car_on_every_cycle(name, cycle, req
     assert all(abs(v) <= TOLERANCE for v in off.values()), off
 
 
-def test_the_mean_value_line_crosses_the_accumulators_precharge_slowly_without_failing():
-    """Oracle: the accumulator's law of the detailed convertor (system._accumulator) outside the
-    join, a continuous value and slope at both its ends (one-sided differences agree to 1e-3, or
-    1e-4 of the stop's stiffness), the pressure rising with the volume through it; and a drive whose delivery line rises slowly through the
-    precharge (gear 5.72, 30 km/h), where the kink made CVODE fail at rtol 1e-6, finishes at both
-    tolerances."""
+def test_the_quasi_static_line_balances_its_flows_at_every_sample(hwfet):
+    """Oracle: conservation of oil on a line without compliance (docs/theory/mean_value.md#the-quasi-static-line):
+    at every stored sample of the HWFET range run the convertor's delivery plus the make-up flow
+    equals the motor's draw on the line plus the relief, to 1e-8 of the largest delivery (the root's
+    tolerance of 1e-3 Pa times the steepest slope, the open make-up valve's ~1e-8 m^3/(s Pa), is
+    1e-11 m^3/s); the line pressure is no longer its initial value, and the held accumulator
+    neither fills nor empties. (With the integrated line of the earlier version the accumulator
+    and the line's compliance took up to 4e-4 m^3/s in the transients: the check fails there.)"""
     import numpy as np
 
-    from alpc.model import layout as L
-    from alpc.model.mean_value_system import _accumulator_joined
-    from alpc.model.system import _accumulator
+    mv = hwfet["mean_value"]
+    net = mv["delivery_flow"] + mv["makeup_flow"] - mv["motor_flow"] - mv["relief_flow"]
+    assert np.max(np.abs(net)) <= 1e-8 * np.max(mv["delivery_flow"])
+    assert np.ptp(mv["delivery_pressure"]) > 1e6
+    assert np.ptp(mv["accumulator_oil_volume"]) == 0.0
+
+
+def test_the_line_pressure_is_the_root_of_the_line_balance():
+    """Oracle: the definition of the root: the line's net inflow (mean_value_line.line_inflow) at
+    the returned pressure is zero within its slope times the tolerance, and of opposite signs 1 kPa
+    either side; across supply pressures from the map's first row to above its last, motor speeds
+    from standing to 6000 r/min (the make-up valve's range) and line shares 0-1."""
+    import numpy as np
+
+    from alpc.model import vehicle_layout as V
+    from alpc.model.mean_value_line import LINE_PRESSURE_TOLERANCE, line_inflow, line_pressure
     from alpc.models import CAR
 
-    pset = design("city-car", "mean_value").with_values({"drivetrain.gear_ratio": 5.720798063598169,
-                                                          "tank.volume": 0.19486494471372443}, origin="test")
-    P = CAR.pack(pset, DriveScenario("constant:30km/h:20s"))[:L.N_PARAMS]
-    width = P[L.K_P_0] / P[L.K_K_HS]
-    for V in (-3 * width, -1.01 * width, 0.0, 1e-9, 1e-6):
-        assert _accumulator_joined(V, P) == _accumulator(V, P)
-    h = 1e-5 * width
-    for edge in (-width, 0.0):
-        left = (_accumulator_joined(edge, P) - _accumulator_joined(edge - h, P)) / h
-        right = (_accumulator_joined(edge + h, P) - _accumulator_joined(edge, P)) / h
-        assert right == pytest.approx(left, rel=1e-3, abs=1e-4 * P[L.K_K_HS])
-    values = [_accumulator_joined(V, P) for V in np.linspace(-1.5 * width, 0.5 * width, 201)]
-    assert np.all(np.diff(values) > 0)
-    for rtol in (1e-5, 1e-6):
-        r = simulate(pset, DriveScenario("constant:30km/h:20s", rtol=rtol))
-        assert r.summary()["end_reason"] == "cycle_done"
+    pset = design("city-car", "mean_value")
+    B = CAR.pack(pset, DriveScenario("hwfet"))
+    P = B[:V.N_PARAMS]
+    M = B[V.CYCLE_OFFSET + V.CYCLE_ARRAYS * int(P[V.K_N_CYCLE]):]
+    checked = 0
+    for p_supply in np.linspace(0.0, 1.2e6, 9):
+        for w in np.linspace(0.0, 630.0, 8):
+            for d_l in (0.0, 0.4, 1.0):
+                pu = line_pressure(p_supply, w, d_l, P, M, 1.0)
+                f = line_inflow(pu, p_supply, w, d_l, P, M, 1.0)
+                below, above = (line_inflow(pu + dp, p_supply, w, d_l, P, M, 1.0) for dp in (-1e3, 1e3))
+                slope = (above - below) / 2e3
+                assert abs(f) <= abs(slope) * LINE_PRESSURE_TOLERANCE + 1e-15, (p_supply, w, d_l, pu, f)
+                assert below > 0.0 > above or (below == above == 0.0), (p_supply, w, d_l, pu)
+                checked += 1
+    assert checked == 216

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from alpc.models import mean_value_map as M
-from alpc.model.mean_value_system import map_lookup
+from alpc.model.mean_value_lookup import map_lookup
 from alpc.parameters import load_parameter_set
 
 

@@ -18,7 +18,8 @@ from numba import njit
 
 from alpc.model import layout as L
 from alpc.model import vehicle_layout as V
-from alpc.model.mean_value_system import evaluate_mean_value
+from alpc.model.mean_value_line import line_pressure
+from alpc.model.mean_value_system import evaluate_mean_value, supply_pace
 from alpc.model.system import _oil_bulk_modulus, evaluate, switch_function
 from alpc.physics.gas import restriction_mass_flow
 from alpc.physics.motor_losses import motor_losses
@@ -103,12 +104,19 @@ def regeneration_energy(oil_volume, pset) -> float:
 def evaluate_vehicle(t, y, B, dy, qd):
     """Fill ``dy`` and ``qd`` from buffer ``B`` (vehicle_layout); signals go to B's signal part.
     Returns 0, or 1 outside the model's domain (the integrator retries a smaller step)."""
+    return _evaluate_vehicle(t, y, B, dy, qd)[0]
+
+
+@njit(cache=True)
+def _evaluate_vehicle(t, y, B, dy, qd):
+    """``evaluate_vehicle``, and the HP line's pressure: its state, or the mean-value car's
+    quasi-static pressure."""
     P = B[:V.N_PARAMS]
     sig = B[V.N_PARAMS:V.N_PARAMS + V.N_SIGNALS]
     cycle = B[V.CYCLE_OFFSET:]
     m_t, T_t = y[V.MT], y[V.TT]
     if m_t <= 0.0 or T_t <= 0.0 or y[L.PS] <= 0.0:
-        return 1
+        return 1, y[L.PU]
     p_atm, T_a, R, c_v = P[L.K_P_ATM], P[L.K_T_A], P[L.K_R], P[L.K_C_V]
     real = P[V.K_REAL_GAS]
     rho_t = m_t / P[V.K_V_T]
@@ -124,15 +132,6 @@ def evaluate_vehicle(t, y, B, dy, qd):
         T_out = P[L.K_T_S]
     T_s = P[L.K_T_S]
 
-    n_map = int(P[V.K_N_MAP])
-    if n_map > 0:  # the mean-value convertor (docs/theory/mean_value.md), its map after the cycle
-        start = V.CYCLE_ARRAYS * int(P[V.K_N_CYCLE])
-        flag = evaluate_mean_value(t, y, P[:L.N_PARAMS], dy[:L.N_STATES], qd[:L.N_QUAD], sig[:L.N_SIGNALS],
-                                   cycle[start:start + n_map])
-    else:
-        flag = evaluate(t, y, P[:L.N_PARAMS], dy[:L.N_STATES], qd[:L.N_QUAD], sig[:L.N_SIGNALS])
-    if flag != 0:
-        return flag
     i_g, r_w, eta = P[V.K_I_G], P[V.K_R_W], P[V.K_ETA_G]
     w = y[L.W]
     v = w * r_w / i_g
@@ -149,7 +148,6 @@ def evaluate_vehicle(t, y, B, dy, qd):
     # --- regeneration (docs/theory/vehicle.md#regenerative-braking): switching valves connect the
     # motor to its accumulator a share d_r of the time (time-averaged); braking it pumps into it
     # (sigma = -1), driving the accumulator feeds it first (sigma = +1) while the convertor rests
-    pu = y[L.PU]
     D_m = P[L.K_D_M]
     d_r, sigma, a_hand, p_r, p_eff = 0.0, 0.0, 0.0, 0.0, 0.0
     F_regen = 0.0
@@ -173,6 +171,22 @@ def evaluate_vehicle(t, y, B, dy, qd):
             sigma = 1.0
     d_l = 1.0 - (a_hand if sigma > 0.0 else d_r)  # the motor's share on the convertor's HP line
     p_set_line = p_set * (1.0 - a_hand)
+
+    # --- the convertor: the mean-value one (docs/theory/mean_value.md), its map after the cycle, on a
+    # quasi-static line (its pressure where the line's flows balance), or the detailed one
+    n_map = int(P[V.K_N_MAP])
+    if n_map > 0:
+        start = V.CYCLE_ARRAYS * int(P[V.K_N_CYCLE])
+        M = cycle[start:start + n_map]
+        pace = supply_pace(T_s, M)
+        pu = line_pressure(p_s - p_atm, w, d_l, P, M, pace)
+        flag = evaluate_mean_value(t, y, P[:L.N_PARAMS], dy[:L.N_STATES], qd[:L.N_QUAD], sig[:L.N_SIGNALS], M, pu,
+                                   pace)
+    else:
+        pu = y[L.PU]
+        flag = evaluate(t, y, P[:L.N_PARAMS], dy[:L.N_STATES], qd[:L.N_QUAD], sig[:L.N_SIGNALS])
+    if flag != 0:
+        return flag, pu
 
     # --- tank and regulator: proportional reducing valve with droop, tank (p_t, T_t) -> line p_s
     opening = min(1.0, max(0.0, (p_set_line + p_atm - p_s) / P[V.K_DP_BAND]))
@@ -210,7 +224,8 @@ def evaluate_vehicle(t, y, B, dy, qd):
         torque = D_m * (d_l * pu + sigma * d_r * p_eff)
         T_sh = torque - T_fm
         q_line = d_l * D_m * w + leak_line
-        dy[L.PU] += _oil_bulk_modulus(pu, P) / P[L.K_V_U] * (sig[L.O_MOTOR_FLOW] - q_line)
+        if n_map == 0:  # (the quasi-static line's balance has the motor's law already)
+            dy[L.PU] += _oil_bulk_modulus(pu, P) / P[L.K_V_U] * (sig[L.O_MOTOR_FLOW] - q_line)
         q_r = -(sigma * d_r * D_m * w + leak_r)  # into the accumulator
         sig[L.O_OUTPUT_TORQUE] = torque
         sig[L.O_SHAFT_TORQUE] = T_sh
@@ -271,7 +286,7 @@ def evaluate_vehicle(t, y, B, dy, qd):
     sig[V.O_REGENERATION_PRESSURE] = p_r
     sig[V.O_REGENERATION_FLOW] = q_r
     sig[V.O_REGENERATION_BRAKE_FORCE] = F_regen
-    return 0
+    return 0, pu
 
 
 @njit(cache=True)
@@ -282,7 +297,9 @@ def switch_function_vehicle(y, B):
 
 @njit(cache=True)
 def signals_on_samples(t, Y, B, direction, previous, switched):
-    """Every signal (vehicle_layout.SIGNALS) at the stored samples, with the valve mode in force."""
+    """Every signal (vehicle_layout.SIGNALS) at the stored samples, with the valve mode in force.
+    The mean-value car's line pressure is not integrated (its state holds the initial value): its
+    quasi-static value goes into ``Y``'s column of that state."""
     n = t.shape[0]
     out = np.empty((n, V.N_SIGNALS))
     dy = np.empty(V.N_STATES)
@@ -294,7 +311,9 @@ def signals_on_samples(t, Y, B, direction, previous, switched):
         Bk[L.K_MODE_PREVIOUS] = previous[k]
         Bk[L.K_MODE_SWITCH_TIME] = switched[k]
         y[:V.N_STATES] = Y[k, :V.N_STATES]
-        evaluate_vehicle(t[k], y, Bk, dy, qd)
+        pu = _evaluate_vehicle(t[k], y, Bk, dy, qd)[1]
+        if Bk[V.K_N_MAP] > 0.0:
+            Y[k, L.PU] = pu
         out[k] = Bk[V.N_PARAMS:V.N_PARAMS + V.N_SIGNALS]
     return out
 

@@ -87,7 +87,7 @@ class ConvertorMap:
         return int(self.provenance.get("detailed_runs", len(self.points)))
 
     def packed(self) -> np.ndarray:
-        """The map as the compiled lookup reads it (:func:`alpc.model.mean_value_system.map_lookup`):
+        """The map as the compiled lookup reads it (:func:`alpc.model.mean_value_lookup.map_lookup`):
         [rows, columns, temperature, pace exponent, rows..., stall..., s..., flow..., air...,
         d flow/ds..., d air/ds...], the slopes those of a shape-preserving cubic (:func:`pchip_slopes`)."""
         return np.concatenate([[len(self.rows), len(self.s), self.temperature, self.pace_exponent], self.rows, self.stall, self.s,
@@ -329,7 +329,7 @@ def delivery_pressure(table: ConvertorMap, supply_gauge: float, flow: float, tem
     scaled as the mean-value convertor scales it) (bisection: the flow falls with the delivery
     pressure), 0 when it cannot deliver that much: the pressure a held speed settles at, the map's
     answer to :func:`map_point`."""
-    from alpc.model.mean_value_system import map_lookup
+    from alpc.model.mean_value_lookup import map_lookup
 
     if temperature is not None:
         flow = flow / (temperature / table.temperature) ** table.pace_exponent  # mean_value_system's pace
