@@ -107,7 +107,8 @@ def test_the_quasi_static_line_balances_its_flows_at_every_sample(hwfet):
 
 def test_the_line_pressure_is_the_root_of_the_line_balance():
     """Oracle: the definition of the root: the line's net inflow (mean_value_line.line_inflow) at
-    the returned pressure is zero within its slope times the tolerance, and of opposite signs 1 kPa
+    the returned pressure is zero within its slope (tests/unit/test_line_slopes.py) times the
+    tolerance, and of opposite signs 1 kPa
     either side; across supply pressures from the map's first row to above its last, motor speeds
     from standing to 6000 r/min (the make-up valve's range) and line shares 0-1."""
     import numpy as np
@@ -125,9 +126,8 @@ def test_the_line_pressure_is_the_root_of_the_line_balance():
         for w in np.linspace(0.0, 630.0, 8):
             for d_l in (0.0, 0.4, 1.0):
                 pu = line_pressure(p_supply, w, d_l, P, M, 1.0)
-                f = line_inflow(pu, p_supply, w, d_l, P, M, 1.0)
-                below, above = (line_inflow(pu + dp, p_supply, w, d_l, P, M, 1.0) for dp in (-1e3, 1e3))
-                slope = (above - below) / 2e3
+                f, slope = line_inflow(pu, p_supply, w, d_l, P, M, 1.0)
+                below, above = (line_inflow(pu + dp, p_supply, w, d_l, P, M, 1.0)[0] for dp in (-1e3, 1e3))
                 assert abs(f) <= abs(slope) * LINE_PRESSURE_TOLERANCE + 1e-15, (p_supply, w, d_l, pu, f)
                 assert below > 0.0 > above or (below == above == 0.0), (p_supply, w, d_l, pu)
                 checked += 1

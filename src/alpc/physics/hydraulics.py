@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from alpc.physics.smooth import smoothstep
+from alpc.physics.smooth import smoothstep, smoothstep_slope
 
 
 @njit(cache=True)
@@ -29,6 +29,22 @@ def check_valve_flow(pressure_drop, max_area, cracking_pressure, discharge_coeff
     # x^(1/4) as two square roots: within an ulp of pow and several times cheaper (the model's hot spot)
     return discharge_coefficient * area * math.sqrt(2.0 / density) * pressure_drop / \
         math.sqrt(math.sqrt(pressure_drop * pressure_drop + laminar_pressure * laminar_pressure))
+
+
+@njit(cache=True)
+def check_valve_flow_slope(pressure_drop, max_area, cracking_pressure, discharge_coefficient, density,
+                           opening_band, laminar_pressure, leakage_fraction):
+    """dQ/d(dp) [m^3/(s Pa)] of :func:`check_valve_flow`: C_d sqrt(2/rho) (A'(dp) g + A(dp) g'),
+    g = dp / (dp^2 + dp_lam^2)^(1/4), g' = (dp^2/2 + dp_lam^2) / (dp^2 + dp_lam^2)^(5/4)."""
+    leak = leakage_fraction * max_area
+    z = (pressure_drop - cracking_pressure) / opening_band
+    area = leak + (max_area - leak) * smoothstep(z)
+    area_slope = (max_area - leak) * smoothstep_slope(z) / opening_band
+    sq = pressure_drop * pressure_drop + laminar_pressure * laminar_pressure
+    root4 = math.sqrt(math.sqrt(sq))
+    g = pressure_drop / root4
+    g_slope = (0.5 * pressure_drop * pressure_drop + laminar_pressure * laminar_pressure) / (sq * root4)
+    return discharge_coefficient * math.sqrt(2.0 / density) * (area_slope * g + area * g_slope)
 
 
 @njit(cache=True)
