@@ -29,18 +29,19 @@ def motor_losses(omega, dp, displacement, viscosity, slip, viscous, coulomb, lea
     (0.077, 2.456)
     """
     base = stribeck_tanh_friction(omega, breakout, coulomb_torque, 0.0, stribeck_speed, regularisation_speed)
-    leak = leakage_coefficient(displacement, viscosity, slip, leak_coefficient, mccandlish_dorey) * dp
     if mccandlish_dorey > 0.5:
+        leak = slip * displacement * dp / viscosity
         torque = (base + viscous * viscosity * displacement * omega
                   + coulomb * displacement * max(dp, 0.0) * math.tanh(omega / regularisation_speed))
         return leak, torque
-    return leak, base
+    return leak_coefficient * dp, base
 
 
 @njit(cache=True)
 def leakage_coefficient(displacement, viscosity, slip, leak_coefficient, mccandlish_dorey):
-    """[m^3/(s Pa)] the motor's leakage per pressure: C_s D / mu, or the paper's C_im + C_em
-    (``leak_coefficient``); both laminar, so the leakage is this times the pressure."""
+    """[m^3/(s Pa)] :func:`motor_losses`' leakage per pressure, C_s D / mu or the paper's
+    C_im + C_em (``leak_coefficient``): both laws are laminar, so the leakage is this times the
+    pressure (to rounding; tests/unit/test_line_slopes.py)."""
     if mccandlish_dorey > 0.5:
         return slip * displacement / viscosity
     return leak_coefficient
