@@ -5,8 +5,8 @@ only by the balance of slow flows: the convertor's mean delivery, the motor's dr
 the make-up valve. The line's own compliance (V_u / beta) and the accumulator's, charged through
 its inlet conductance, answer those flows within 0.1 ms and a few ms; nothing the car does is that
 fast, so the pressure is taken where the flows balance, at every evaluation, instead of being
-integrated. As a state it cost the mean-value car two solver steps in three: CVODE follows
-a mode of a few milliseconds through every change of the driver's command.
+integrated: as a state it limited two of the mean-value car's solver steps in three, CVODE
+following a mode of milliseconds through every change of the driver's command.
 
 The balance is strictly decreasing in the pressure (the delivery falls and the make-up flow
 closes as it rises, the relief and the motor's leakage grow), so it has one root, found by
@@ -27,6 +27,7 @@ from alpc.physics.smooth import softplus, softplus_slope
 
 LINE_PRESSURE_TOLERANCE = 1e-3  # [Pa] Newton's last step (of MPa pressures)
 MAX_ITERATIONS = 200  # a safeguard only: Newton takes 3-6, bisection of a 10 MPa bracket 34
+START = 0.7  # [-] of the stall pressure: of starts 0.3-0.995, the fewest evaluations on a drive's states
 
 
 @njit(cache=True)
@@ -66,19 +67,20 @@ def line_inflow(pu, p_supply, w, d_l, P, M, pace):
 def line_pressure(p_supply, w, d_l, P, M, pace):
     """[Pa gauge] the line pressure where :func:`line_inflow` is zero.
 
-    Newton's method from half the convertor's stall pressure at this supply, kept inside the
-    bracket its own evaluations give (the inflow falls with the pressure: a positive one is below
-    the root, a negative one above). A step that would leave the bracket, or a slope that is not
-    negative (the map's flat end, where it delivers nothing and only the leakage slopes), takes
-    the secant through the bracket's ends instead (false position, Illinois' rule against an end
-    that stays put), or halves the bracket where an end has no value yet. The bracket starts at the stall pressure (no delivery above it) and
-    100 atmospheres below zero (the make-up valve feeds the line long before). Ends when Newton's
-    step is below LINE_PRESSURE_TOLERANCE; where even the stall pressure leaves an inflow (no
-    leakage, no draw, no relief) the line stands at the stall pressure."""
+    Newton's method from START times the convertor's stall pressure at this supply, kept inside
+    the bracket its own evaluations give (the inflow falls with the pressure: a positive one is
+    below the root, a negative one above). A step that would leave the bracket, or a slope that is
+    not negative (the map's flat end, where it delivers nothing and only the leakage slopes), takes
+    the secant through the bracket's ends instead (false position, with Illinois' rule against an
+    end that stays put), or halves the bracket where an end has no value yet. The bracket starts at
+    the stall pressure (no delivery above it) and 100 atmospheres below zero (the make-up valve
+    feeds the line long before). Ends when Newton's step is below LINE_PRESSURE_TOLERANCE; where
+    even the stall pressure leaves an inflow (no leakage, no draw, no relief) the line stands at
+    the stall pressure."""
     hi = stall_pressure(p_supply, M)
     lo = -100.0 * P[L.K_P_ATM]
     f_lo = f_hi = math.nan
-    x = 0.7 * hi
+    x = START * hi
     kept = 0  # > 0: the last evaluations all moved the upper end (< 0: the lower)
     for _ in range(MAX_ITERATIONS):
         f, slope = line_inflow(x, p_supply, w, d_l, P, M, pace)
