@@ -3,10 +3,11 @@
 With the cycle-averaged convertor the line's pressure is no longer driven by strokes and reversals,
 only by the balance of slow flows: the convertor's mean delivery, the motor's draw, the relief and
 the make-up valve. The line's own compliance (V_u / beta) and the accumulator's, charged through
-its inlet conductance, answer those flows within 0.1 ms and a few ms; nothing the car does is that
-fast, so the pressure is taken where the flows balance, at every evaluation, instead of being
-integrated: as a state it limited two of the mean-value car's solver steps in three, CVODE
-following a mode of milliseconds through every change of the driver's command.
+its inlet conductance, answer those flows within a tenth of a millisecond and a few milliseconds;
+nothing the car does is that fast, so the pressure is taken where the flows balance, at every
+evaluation, instead of being integrated. (As a state it limited two of the mean-value car's
+solver steps in three: CVODE followed that fast mode through every change of the driver's
+demand.)
 
 The balance is strictly decreasing in the pressure (the delivery falls and the make-up flow
 closes as it rises, the relief and the motor's leakage grow), so it has one root, found by
