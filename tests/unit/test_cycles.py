@@ -201,3 +201,17 @@ def test_acceleration_flag_travels_with_the_drive_scenario_and_its_columns():
     assert [units_on[n] for n in list(units_on)[len(units_off):]] == ["s", "s", "km/h"]
     with pytest.raises(Exception, match="acceleration = 'yes' must be true or false"):
         DriveScenario("constant:30km/h:11s", acceleration="yes")
+
+
+def test_a_shipped_cycle_is_read_once_and_cannot_be_changed_by_its_users():
+    """Oracle: the contract of the per-process cache of shipped cycles: a second load is the
+    same cycle, its arrays refuse writes (so one caller cannot change what the next one drives),
+    and they hold the file's values (the CSV read afresh)."""
+    from alpc.parameters.cycles import shipped_cycle_path
+
+    first, second = load_cycle("nedc"), load_cycle("nedc", origin="a spec")
+    assert second is first
+    with pytest.raises(ValueError, match="read-only"):
+        first.speed[0] = 1.0
+    fresh = read_cycle_csv(shipped_cycle_path("nedc"), name="nedc")
+    assert np.array_equal(first.time, fresh.time) and np.array_equal(first.speed, fresh.speed)

@@ -10,6 +10,7 @@ grades between samples are linear.
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -86,7 +87,7 @@ def load_cycle(spec: str, origin: str = "--cycle") -> DriveCycle:
     if match:
         return constant_cycle(*match.groups()[:2], grade_text=match.group(3), origin=origin)
     if spec in SHIPPED:
-        return read_cycle_csv(shipped_cycle_path(spec), name=spec, origin=origin)
+        return _shipped_cycle(spec)
     if len(spec) > _MAX_SPEC_CHARS:
         raise DataError(f"cycle = {spec[:40]!r}... is {len(spec)} characters long; a cycle is a shipped name, a "
                         f".csv file or constant:SPEED:DURATION (from {origin})")
@@ -96,6 +97,18 @@ def load_cycle(spec: str, origin: str = "--cycle") -> DriveCycle:
     hint = f"; did you mean {', '.join(close)}?" if close else ""
     raise DataError(f"cycle = {spec!r} must be one of {', '.join(SHIPPED)}, a .csv file or "
                     f"constant:SPEED:DURATION (from {origin}){hint}")
+
+
+@functools.lru_cache(maxsize=None)
+def _shipped_cycle(name: str) -> DriveCycle:
+    """A shipped cycle, read once per process: its file is package data, and a design search
+    drives the same cycle thousands of times. Its arrays are read-only, so no caller can change
+    the copy the next one gets."""
+    cycle = read_cycle_csv(shipped_cycle_path(name), name=name, origin=f"the shipped cycle {name}")
+    for values in (cycle.time, cycle.speed, cycle.grade):
+        if values is not None:
+            values.setflags(write=False)
+    return cycle
 
 
 _MAX_SPEC_CHARS = 1024
