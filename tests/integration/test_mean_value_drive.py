@@ -108,27 +108,34 @@ def test_the_quasi_static_line_balances_its_flows_at_every_sample(hwfet):
 def test_the_line_pressure_is_the_root_of_the_line_balance():
     """Oracle: the definition of the root: the line's net inflow (mean_value_line.line_inflow) at
     the returned pressure is zero within its slope (tests/unit/test_line_slopes.py) times the
-    tolerance, and of opposite signs 1 kPa
-    either side; across supply pressures from the map's first row to above its last, motor speeds
-    from standing to 6000 r/min (the make-up valve's range) and line shares 0-1."""
+    tolerance, and of opposite signs 1 kPa either side; or, where the motor draws more than the
+    make-up valve can feed even at the oil's vapour pressure (the physical bound), the line
+    stands at that pressure and its inflow there is negative. Across supply pressures from the
+    map's first row to above its last, motor speeds from standing to 6000 r/min (the make-up
+    valve's range) and line shares 0-1; both cases occur."""
     import numpy as np
 
     from alpc.model import vehicle_layout as V
-    from alpc.model.mean_value_line import LINE_PRESSURE_TOLERANCE, line_inflow, line_pressure
+    from alpc.model.mean_value_line import LINE_PRESSURE_TOLERANCE, cavitation_pressure, line_inflow, line_pressure
     from alpc.models import CAR
 
     pset = design("city-car", "mean_value")
     B = CAR.pack(pset, DriveScenario("hwfet"))
     P = B[:V.N_PARAMS]
     M = B[V.CYCLE_OFFSET + V.CYCLE_ARRAYS * int(P[V.K_N_CYCLE]):]
-    checked = 0
+    floor = cavitation_pressure(P)
+    assert floor == pset["hydraulics.vapour_pressure"] - pset["ambient.pressure"]
+    roots = cavitating = 0
     for p_supply in np.linspace(0.0, 1.2e6, 9):
         for w in np.linspace(0.0, 630.0, 8):
             for d_l in (0.0, 0.4, 1.0):
                 pu = line_pressure(p_supply, w, d_l, P, M, 1.0)
                 f, slope = line_inflow(pu, p_supply, w, d_l, P, M, 1.0)
+                if pu == floor and f < 0.0:
+                    cavitating += 1
+                    continue
                 below, above = (line_inflow(pu + dp, p_supply, w, d_l, P, M, 1.0)[0] for dp in (-1e3, 1e3))
                 assert abs(f) <= abs(slope) * LINE_PRESSURE_TOLERANCE + 1e-15, (p_supply, w, d_l, pu, f)
                 assert below > 0.0 > above or (below == above == 0.0), (p_supply, w, d_l, pu)
-                checked += 1
-    assert checked == 216
+                roots += 1
+    assert roots + cavitating == 216 and roots > 150 and cavitating > 0

@@ -65,6 +65,15 @@ def line_inflow(pu, p_supply, w, d_l, P, M, pace):
 
 
 @njit(cache=True)
+def cavitation_pressure(P):
+    """[Pa gauge] the lowest pressure the oil reaches: its vapour pressure with the entrained-air
+    law, absolute zero with the older guard (docs/theory/hydraulic_chamber.md)."""
+    if P[L.K_CAV_AIR] > 0.5:
+        return P[L.K_P_VAP] - P[L.K_P_ATM]
+    return -P[L.K_P_ATM]
+
+
+@njit(cache=True)
 def line_pressure(p_supply, w, d_l, P, M, pace):
     """[Pa gauge] the line pressure where :func:`line_inflow` is zero.
 
@@ -73,13 +82,15 @@ def line_pressure(p_supply, w, d_l, P, M, pace):
     below the root, a negative one above). A step that would leave the bracket, or a slope that is
     not negative (the map's flat end, where it delivers nothing and only the leakage slopes), takes
     the secant through the bracket's ends instead (false position, with Illinois' rule against an
-    end that stays put), or halves the bracket where an end has no value yet. The bracket starts at
-    the stall pressure (no delivery above it) and 100 atmospheres below zero (the make-up valve
-    feeds the line long before). Ends when Newton's step is below LINE_PRESSURE_TOLERANCE; where
-    even the stall pressure leaves an inflow (no leakage, no draw, no relief) the line stands at
-    the stall pressure."""
+    end that stays put), or evaluates the lower end where it has no value yet. The bracket starts
+    at the stall pressure (no delivery above it) and the oil's cavitation pressure
+    (:func:`cavitation_pressure`): where the motor draws more than reaches the line even there (no
+    make-up valve, or one too small), the line cavitates and stands at that pressure, as the
+    detailed line's bulk modulus, falling to zero there, makes it. Ends when Newton's step is
+    below LINE_PRESSURE_TOLERANCE; where even the stall pressure leaves an inflow (no leakage, no
+    draw, no relief) the line stands at the stall pressure."""
     hi = stall_pressure(p_supply, M)
-    lo = -100.0 * P[L.K_P_ATM]
+    lo = floor = cavitation_pressure(P)
     f_lo = f_hi = math.nan
     x = START * hi
     kept = 0  # > 0: the last evaluations all moved the upper end (< 0: the lower)
@@ -91,18 +102,23 @@ def line_pressure(p_supply, w, d_l, P, M, pace):
             lo, f_lo = x, f
             kept = min(kept, 0) - 1
         else:
+            if x <= floor:
+                return floor  # the motor draws more than reaches the line even there: it cavitates
             hi, f_hi = x, f
             kept = max(kept, 0) + 1
         if slope < 0.0:
             step = -f / slope
             if abs(step) < LINE_PRESSURE_TOLERANCE:
-                return x + step
+                return max(x + step, floor)
             if lo < x + step < hi:
                 x += step
                 continue
         if hi - lo < LINE_PRESSURE_TOLERANCE:
             return 0.5 * (lo + hi)
-        if math.isnan(f_lo) or math.isnan(f_hi):
+        if math.isnan(f_lo):  # the floor not evaluated yet: there, or below it, is the root
+            x = floor
+            continue
+        if math.isnan(f_hi):
             x = 0.5 * (lo + hi)
             continue
         # false position, the end that stayed put weighted down (Illinois) so it is not stuck
